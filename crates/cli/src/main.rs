@@ -1,0 +1,151 @@
+//! # plugflow: the command-line program
+//!
+//! `plugflow simulate SCENE --out DIR` runs a scene and writes its outputs; `plugflow check SCENE` validates a
+//! scene and prints what it would simulate. This is the only crate that uses `anyhow`, formats progress for a
+//! person, and knows file names of run directories.
+
+mod progress;
+mod rundir;
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use plugflow_sim::{Engine, Scene};
+
+#[derive(Parser)]
+#[command(name = "plugflow", version, about = "Dense suspensions in walled channels, by dissipative particle dynamics")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene and write summary.json, thermo.csv and scene.toml into the output directory.
+    Simulate {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Number of worker threads (default: all cores). Results are bit-identical for any number.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print no progress.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scene and print the particles, interactions and run it describes.
+    Check {
+        #[command(flatten)]
+        scene: SceneArgs,
+    },
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// Scene file (TOML; see docs/scene-format.md).
+    scene: PathBuf,
+    /// Override run.steps.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Override the seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override any key, e.g. --set run.dt=0.02 --set pairs.0.a=20 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+impl SceneArgs {
+    fn load(&self) -> Result<Scene> {
+        let mut overrides = self.set.clone();
+        if let Some(s) = self.steps {
+            overrides.push(format!("run.steps={s}"));
+        }
+        if let Some(s) = self.seed {
+            overrides.push(format!("seed={s}"));
+        }
+        Ok(Scene::load(&self.scene, &overrides)?)
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Check { scene } => {
+            let scene = scene.load()?;
+            print!("{}", describe(&scene));
+            Ok(())
+        }
+        Command::Simulate { scene, out, threads, quiet } => {
+            let scene = scene.load()?;
+            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            anyhow::ensure!(threads >= 1, "--threads must be at least 1");
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting threads")?;
+            let mut dir = rundir::RunDir::create(&out, &scene)?;
+            let summary = pool.install(|| -> Result<_> {
+                let mut engine = Engine::new(&scene)?;
+                let mut observer = progress::Reporter::new(&mut dir, scene.steps, quiet);
+                let summary = plugflow_sim::run::run(&mut engine, &scene, &mut observer);
+                observer.finish();
+                Ok(summary?)
+            })?;
+            dir.write_summary(&summary)?;
+            if !quiet {
+                eprintln!(
+                    "{} particles × {} steps in {:.2} s ({:.3e} particle-steps/s, {} threads): kT = {:.4} ± {:.4}, \
+                     p = {:.3} ± {:.3}",
+                    summary.particles,
+                    summary.steps,
+                    summary.wall_seconds,
+                    summary.particle_steps_per_second,
+                    summary.threads,
+                    summary.temperature_mean,
+                    summary.temperature_stderr,
+                    summary.pressure_mean,
+                    summary.pressure_stderr
+                );
+                eprintln!("wrote {}", out.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn describe(scene: &Scene) -> String {
+    let l = scene.simbox.lengths();
+    let mut s = format!(
+        "{}: {}\nbox {} × {} × {} (volume {}), kT = {}, seed {}\n",
+        scene.path.display(),
+        if scene.file.title.is_empty() { "(untitled)" } else { &scene.file.title },
+        l[0],
+        l[1],
+        l[2],
+        scene.simbox.volume(),
+        scene.kt,
+        scene.seed
+    );
+    for sp in &scene.species {
+        s += &format!("species {}: {} particles, mass {}, radius {}\n", sp.name, sp.count, sp.mass, sp.radius);
+    }
+    s += &format!(
+        "{} steps of dt = {} ({:?}), neighbour skin {}, interaction range {}\n",
+        scene.steps,
+        scene.dt,
+        scene.integrator,
+        scene.skin,
+        scene.pairs.max_range()
+    );
+    s
+}

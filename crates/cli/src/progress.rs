@@ -1,0 +1,75 @@
+//! Progress for a person: a bar with rate and ETA on a terminal, plain log lines (every 10 % or 30 s) otherwise.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use plugflow_sim::run::Observer;
+use plugflow_sim::thermo::ThermoSample;
+
+use crate::rundir::RunDir;
+
+pub struct Reporter<'a> {
+    dir: &'a mut RunDir,
+    bar: Option<ProgressBar>,
+    log: bool,
+    started: Instant,
+    last_log: Instant,
+    next_fraction: f64,
+    last_kt: f64,
+}
+
+impl<'a> Reporter<'a> {
+    pub fn new(dir: &'a mut RunDir, total: u64, quiet: bool) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (!quiet && terminal).then(|| {
+            let bar = ProgressBar::new(total);
+            let style = ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, {per_sec}, ETA {eta} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+            bar.set_style(style);
+            bar
+        });
+        let now = Instant::now();
+        Self { dir, bar, log: !quiet && !terminal, started: now, last_log: now, next_fraction: 0.1, last_kt: f64::NAN }
+    }
+
+    pub fn finish(&mut self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+impl Observer for Reporter<'_> {
+    fn thermo(&mut self, s: &ThermoSample) -> Result<(), String> {
+        self.last_kt = s.kt;
+        if let Some(bar) = &self.bar {
+            bar.set_message(format!("kT {:.4} p {:.3}", s.kt, s.pressure));
+        }
+        self.dir.append_thermo(s).map_err(|e| format!("writing thermo.csv: {e}"))
+    }
+
+    fn progress(&mut self, done: u64, total: u64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(done);
+        } else if self.log {
+            let fraction = done as f64 / total as f64;
+            if fraction >= self.next_fraction || self.last_log.elapsed() > Duration::from_secs(30) || done == total {
+                let elapsed = self.started.elapsed().as_secs_f64();
+                let rate = done as f64 / elapsed;
+                let eta = (total - done) as f64 / rate;
+                eprintln!(
+                    "step {done}/{total} ({:.0} %), {rate:.1} steps/s, ETA {eta:.0} s, kT {:.4}",
+                    100.0 * fraction,
+                    self.last_kt
+                );
+                self.last_log = Instant::now();
+                while self.next_fraction <= fraction {
+                    self.next_fraction += 0.1;
+                }
+            }
+        }
+    }
+}

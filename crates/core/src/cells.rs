@@ -1,0 +1,166 @@
+use crate::{AXES, GeometryError, Particles, SimBox};
+
+/// A regular grid of cells at least `min_size` wide along each axis, with particles binned by a counting sort.
+///
+/// Cells are numbered `(ix·ny + iy)·nz + iz`. After [`CellGrid::bin`] the particles of cell `c` are the index range
+/// `cell_start[c]..cell_start[c + 1]` of the sorted order.
+#[derive(Clone, Debug)]
+pub struct CellGrid {
+    n: [usize; 3],
+    inv_size: [f64; 3],
+    cell_start: Vec<u32>,
+}
+
+/// The 13 "forward" neighbour offsets: with the cell itself they cover every unordered pair of adjacent cells once.
+const FORWARD: [[i32; 3]; 13] = {
+    let mut out = [[0; 3]; 13];
+    let mut k = 0;
+    let mut dx = -1;
+    while dx <= 1 {
+        let mut dy = -1;
+        while dy <= 1 {
+            let mut dz = -1;
+            while dz <= 1 {
+                if dx > 0 || (dx == 0 && (dy > 0 || (dy == 0 && dz > 0))) {
+                    out[k] = [dx, dy, dz];
+                    k += 1;
+                }
+                dz += 1;
+            }
+            dy += 1;
+        }
+        dx += 1;
+    }
+    out
+};
+
+impl CellGrid {
+    /// A grid for `simbox` whose cells are at least `min_size` wide. At least three cells per axis are needed so
+    /// that the 13 forward neighbours of a cell are distinct cells and no pair is seen twice.
+    pub fn new(simbox: &SimBox, min_size: f64) -> Result<Self, GeometryError> {
+        let l = simbox.lengths();
+        let mut n = [0usize; 3];
+        for a in 0..3 {
+            let cells = (l[a] / min_size).floor();
+            if cells < 3.0 {
+                return Err(GeometryError::BoxTooSmall { axis: AXES[a], length: l[a], needed: 3.0 * min_size });
+            }
+            n[a] = cells as usize;
+        }
+        let inv_size = [0, 1, 2].map(|a| n[a] as f64 / l[a]);
+        Ok(Self { n, inv_size, cell_start: Vec::new() })
+    }
+
+    pub fn dims(&self) -> [usize; 3] {
+        self.n
+    }
+
+    pub fn len(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    #[inline]
+    fn coord(&self, x: f64, a: usize) -> usize {
+        // Positions are wrapped into [0, L); the min() guards x·(n/L) rounding up to n.
+        ((x * self.inv_size[a]) as usize).min(self.n[a] - 1)
+    }
+
+    #[inline]
+    pub fn cell_of(&self, x: f64, y: f64, z: f64) -> usize {
+        (self.coord(x, 0) * self.n[1] + self.coord(y, 1)) * self.n[2] + self.coord(z, 2)
+    }
+
+    /// Bins the particles; returns the stable counting-sort order (old index of each new slot) and records where
+    /// each cell's particles start in that order.
+    pub fn bin(&mut self, p: &Particles) -> Vec<u32> {
+        let ncell = self.len();
+        let cells: Vec<u32> =
+            (0..p.len()).map(|i| self.cell_of(p.pos[0][i], p.pos[1][i], p.pos[2][i]) as u32).collect();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut next = start.clone();
+        let mut order = vec![0u32; p.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            let slot = &mut next[c as usize];
+            order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        self.cell_start = start;
+        order
+    }
+
+    /// The sorted-index range of the particles in `cell` (valid after [`CellGrid::bin`]).
+    #[inline]
+    pub fn members(&self, cell: usize) -> std::ops::Range<usize> {
+        self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize
+    }
+
+    /// The cell's 13 forward neighbours, with periodic wrap-around, each with the image code of the shift that
+    /// brings a particle of the neighbour cell next to this one (see `NeighborList::shift`).
+    pub fn forward_neighbors(&self, cell: usize) -> [(usize, u8); 13] {
+        let [nx, ny, nz] = self.n.map(|v| v as i32);
+        let iz = cell as i32 % nz;
+        let iy = (cell as i32 / nz) % ny;
+        let ix = cell as i32 / (ny * nz);
+        // A neighbour cell reached by wrapping past the low face lies at the far end of the box: its particles'
+        // image next to this cell is x_j − L, so the separation x_i − x_j gains +L (s = +1); past the high face, −L.
+        let image = |i: i32, n: i32| -> (i32, i32) {
+            if i < 0 {
+                (i + n, 1)
+            } else if i >= n {
+                (i - n, -1)
+            } else {
+                (i, 0)
+            }
+        };
+        FORWARD.map(|[dx, dy, dz]| {
+            let (jx, sx) = image(ix + dx, nx);
+            let (jy, sy) = image(iy + dy, ny);
+            let (jz, sz) = image(iz + dz, nz);
+            (((jx * ny + jy) * nz + jz) as usize, ((sx + 1) * 9 + (sy + 1) * 3 + (sz + 1)) as u8)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn forward_stencil_and_its_mirror_cover_all_26_neighbours_once() {
+        let mut all: Vec<[i32; 3]> = FORWARD.to_vec();
+        all.extend(FORWARD.iter().map(|o| o.map(|v| -v)));
+        all.sort();
+        all.dedup();
+        assert_eq!(all.len(), 26);
+        assert!(!all.contains(&[0, 0, 0]));
+    }
+
+    #[test]
+    fn forward_neighbours_are_distinct_with_three_cells() {
+        let b = SimBox::new([3.0, 3.0, 3.0]).unwrap();
+        let g = CellGrid::new(&b, 1.0).unwrap();
+        for c in 0..g.len() {
+            let mut nb: Vec<usize> = g.forward_neighbors(c).iter().map(|n| n.0).collect();
+            nb.push(c);
+            nb.sort();
+            nb.dedup();
+            assert_eq!(nb.len(), 14);
+        }
+    }
+
+    #[test]
+    fn too_small_box_is_an_error() {
+        let b = SimBox::new([12.0, 3.5, 12.0]).unwrap();
+        assert!(matches!(CellGrid::new(&b, 1.3), Err(GeometryError::BoxTooSmall { axis: 'y', .. })));
+    }
+}

@@ -1,0 +1,171 @@
+//! The cell-list Verlet half list against a brute-force oracle: every pair within reach, across periodic images,
+//! exactly once, and hand-made pairs a hair inside and outside the cutoff.
+
+use std::collections::BTreeSet;
+
+use plugflow_core::{NeighborList, Particles, SimBox};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_particles(simbox: &SimBox, n: usize, seed: u64) -> Particles {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let l = simbox.lengths();
+    let mut p = Particles::with_capacity(n);
+    for k in 0..n {
+        let pos = [0, 1, 2].map(|a| rng.random::<f64>() * l[a]);
+        p.push(k as u32, 0, pos, [0.0; 3]);
+    }
+    p
+}
+
+/// Unordered id pairs closer than `reach`, by checking all N²/2 pairs with the minimum image.
+fn brute_force(simbox: &SimBox, p: &Particles, reach: f64) -> BTreeSet<(u32, u32)> {
+    let mut out = BTreeSet::new();
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let d2: f64 = (0..3).map(|a| simbox.minimum_image(p.pos[a][i] - p.pos[a][j], a).powi(2)).sum();
+            if d2 < reach * reach {
+                out.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
+            }
+        }
+    }
+    out
+}
+
+/// The list's pairs as unordered id pairs; panics on a pair listed twice.
+fn listed(list: &NeighborList, p: &Particles) -> BTreeSet<(u32, u32)> {
+    let mut out = BTreeSet::new();
+    for i in 0..p.len() {
+        for &j in list.row(i) {
+            let key = (p.id[i].min(p.id[j as usize]), p.id[i].max(p.id[j as usize]));
+            assert!(out.insert(key), "pair {key:?} listed twice");
+        }
+    }
+    out
+}
+
+#[test]
+fn half_list_matches_brute_force_across_periodic_images() {
+    for (lengths, cutoff, skin, n, seed) in
+        [([8.0, 9.0, 10.0], 1.0, 0.3, 2000, 1), ([3.9, 12.0, 4.0], 1.0, 0.3, 600, 2), ([7.0, 7.0, 7.0], 2.25, 0.0, 900, 3)]
+    {
+        let simbox = SimBox::new(lengths).unwrap();
+        let mut p = random_particles(&simbox, n, seed);
+        let mut list = NeighborList::new(&simbox, cutoff, skin).unwrap();
+        list.build(&simbox, &mut p);
+        let expected = brute_force(&simbox, &p, cutoff + skin);
+        assert_eq!(listed(&list, &p), expected, "box {lengths:?}");
+        // Each slot's stored image gives the minimum-image separation, also after particles drift past a face.
+        for i in 0..p.len() {
+            for a in 0..3 {
+                p.pos[a][i] += 0.49 * skin * if i % 2 == 0 { 1.0 } else { -1.0 } / 3f64.sqrt();
+            }
+        }
+        for i in 0..p.len() {
+            for k in list.row_range(i) {
+                let j = list.row(i)[k - list.row_range(i).start] as usize;
+                let d = list.separation(&p, i, k);
+                for a in 0..3 {
+                    let mi = simbox.minimum_image(p.pos[a][i] - p.pos[a][j], a);
+                    assert!((d[a] - mi).abs() < 1e-12, "slot {k}: {} vs {mi}", d[a]);
+                }
+            }
+        }
+        assert_eq!(list.pairs(), expected.len());
+    }
+}
+
+#[test]
+fn pairs_a_hair_inside_the_cutoff_are_found_and_a_hair_outside_are_not() {
+    let simbox = SimBox::new([14.0, 15.0, 16.0]).unwrap();
+    let rc = 1.0;
+    let mut p = Particles::default();
+    let mut expected = BTreeSet::new();
+    let mut id = 0u32;
+    // Each pair straddles a periodic boundary: along one axis, across an edge (two axes), or through the corner
+    // (all three; only one such pair fits, since the eight corners are one point of the periodic box).
+    let cases: [([f64; 3], f64, bool); 10] = [
+        ([1.0, 0.0, 0.0], 1.0 - 1e-4, true),
+        ([1.0, 0.0, 0.0], 1.0 + 1e-4, false),
+        ([0.0, 1.0, 0.0], 1.0 - 1e-4, true),
+        ([0.0, 1.0, 0.0], 1.0 + 1e-4, false),
+        ([0.0, 0.0, 1.0], 1.0 - 1e-4, true),
+        ([0.0, 0.0, 1.0], 1.0 + 1e-4, false),
+        ([1.0, 1.0, 0.0], 1.0 - 1e-4, true),
+        ([1.0, 1.0, 0.0], 1.0 + 1e-4, false),
+        ([1.0, 1.0, 1.0], 1.0 - 1e-4, true),
+        ([1.0, 0.0, 1.0], 1.0 + 1e-4, false),
+    ];
+    for (k, (dir, factor, inside)) in cases.iter().enumerate() {
+        let norm = dir.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let d = rc * factor;
+        // Anchor just inside the low faces the pair crosses; along the other axes, space the pairs apart.
+        let mut a = [0.2; 3];
+        for ax in 0..3 {
+            if dir[ax] == 0.0 {
+                a[ax] = 1.5 + 2.5 * (k / 2) as f64 + if *inside { 0.0 } else { 1.25 };
+            }
+        }
+        let b = [0, 1, 2].map(|ax| simbox.wrap_far(a[ax] - d * dir[ax] / norm, ax));
+        p.push(id, 0, a, [0.0; 3]);
+        p.push(id + 1, 0, b, [0.0; 3]);
+        if *inside {
+            expected.insert((id, id + 1));
+        }
+        id += 2;
+    }
+    let mut list = NeighborList::new(&simbox, rc, 0.0).unwrap();
+    list.build(&simbox, &mut p);
+    // The oracle agrees on the hand-made set (guards the test's own geometry)...
+    assert_eq!(brute_force(&simbox, &p, rc), expected);
+    // ...and so does the list.
+    assert_eq!(listed(&list, &p), expected);
+}
+
+#[test]
+fn incoming_index_is_the_transpose_of_the_rows() {
+    let simbox = SimBox::new([6.0, 6.0, 6.0]).unwrap();
+    let mut p = random_particles(&simbox, 500, 7);
+    let mut list = NeighborList::new(&simbox, 1.0, 0.4).unwrap();
+    list.build(&simbox, &mut p);
+    let mut seen = 0;
+    for j in 0..p.len() {
+        let inc = list.incoming(j);
+        assert!(inc.windows(2).all(|w| w[0] < w[1]), "incoming slots are in increasing order");
+        for &k in inc {
+            let (start, nbrs) = list.raw_rows();
+            assert_eq!(nbrs[k as usize] as usize, j);
+            assert!(start.len() == p.len() + 1);
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, list.pairs());
+}
+
+#[test]
+fn rebuild_is_triggered_by_half_the_skin() {
+    let simbox = SimBox::new([6.0, 6.0, 6.0]).unwrap();
+    let mut p = random_particles(&simbox, 300, 9);
+    let skin = 0.4;
+    let mut list = NeighborList::new(&simbox, 1.0, skin).unwrap();
+    assert!(list.needs_rebuild(&p));
+    list.build(&simbox, &mut p);
+    assert!(!list.needs_rebuild(&p));
+    // Move one particle just under, then just over, half the skin (positions are not wrapped between builds).
+    let x0 = p.pos[0][17];
+    p.pos[0][17] = x0 - 0.199;
+    assert!(!list.needs_rebuild(&p));
+    p.pos[0][17] = x0 - 0.201;
+    assert!(list.needs_rebuild(&p));
+}
+
+#[test]
+fn build_sorts_particles_by_cell_and_keeps_ids() {
+    let simbox = SimBox::new([6.0, 6.0, 6.0]).unwrap();
+    let mut p = random_particles(&simbox, 300, 11);
+    let mut list = NeighborList::new(&simbox, 1.0, 0.3).unwrap();
+    list.build(&simbox, &mut p);
+    let mut ids = p.id.clone();
+    ids.sort();
+    assert_eq!(ids, (0..300).collect::<Vec<u32>>());
+}

@@ -1,0 +1,98 @@
+//! Counter-based noise for pairwise thermostats.
+//!
+//! The random force of DPD needs one number θ_ij = θ_ji per pair and step, of zero mean and unit variance.
+//! As in HOOMD-blue, it is a hash of a key and a counter rather than a draw from a stream: the key mixes the run's
+//! seed with the step, the counter is (min id, max id). The number is therefore symmetric in the pair and
+//! independent of thread count, evaluation order and particle order (MODEL.md, "(choice)").
+//!
+//! The hash is two rounds of the SplitMix64 finaliser (Steele, Lea & Flood 2014), whose avalanche is complete after
+//! one round; the second round decorrelates neighbouring counters of the same key. θ is uniform on [−√3, √3)
+//! (unit variance), as in Groot & Warren (1997), who found a uniform distribution works as well as a Gaussian
+//! one for DPD and is much cheaper.
+
+/// The noise of one step of one run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PairNoise {
+    key: u64,
+}
+
+const GOLDEN: u64 = 0x9e37_79b9_7f4a_7c15;
+
+#[inline(always)]
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl PairNoise {
+    pub fn for_step(seed: u64, step: u64) -> Self {
+        Self { key: mix64(mix64(seed ^ GOLDEN).wrapping_add(step.wrapping_mul(GOLDEN) ^ 0x5851_f42d_4c95_7f2d)) }
+    }
+
+    /// 64 random bits for the unordered pair {a, b}.
+    #[inline(always)]
+    pub fn bits(&self, a: u32, b: u32) -> u64 {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let counter = ((hi as u64) << 32) | lo as u64;
+        mix64(mix64(counter ^ self.key).wrapping_add(self.key))
+    }
+
+    /// θ for the unordered pair {a, b}: uniform on [−√3, √3), zero mean, unit variance.
+    #[inline(always)]
+    pub fn theta(&self, a: u32, b: u32) -> f64 {
+        const SCALE: f64 = 2.0 * 1.732_050_807_568_877_2 / (1u64 << 53) as f64;
+        const SQRT3: f64 = 1.732_050_807_568_877_2;
+        (self.bits(a, b) >> 11) as f64 * SCALE - SQRT3
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn symmetric_in_the_pair_and_fresh_each_step() {
+        let n = PairNoise::for_step(42, 7);
+        assert_eq!(n.theta(3, 99), n.theta(99, 3));
+        assert_ne!(n.theta(3, 99), PairNoise::for_step(42, 8).theta(3, 99));
+        assert_ne!(n.theta(3, 99), PairNoise::for_step(43, 7).theta(3, 99));
+        assert_ne!(n.theta(3, 99), n.theta(3, 100));
+    }
+
+    const GOLDEN_THETA: f64 = 0.6392902189687462;
+
+    #[test]
+    fn golden_value() {
+        // Pins the generator: a change here changes every trajectory, and must be deliberate.
+        let t = PairNoise::for_step(4928459, 1000).theta(17, 4242);
+        assert_eq!(t, GOLDEN_THETA);
+    }
+
+    #[test]
+    fn moments_and_correlations_are_those_of_unit_uniform_noise() {
+        // 10^6 samples: the standard error of the mean is 1e-3 and of the variance about 0.9e-3; 5σ bounds.
+        let samples = 1_000_000u32;
+        let (mut s1, mut s2, mut s4, mut lag_pair, mut lag_step) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (n0, n1) = (PairNoise::for_step(1, 0), PairNoise::for_step(1, 1));
+        let mut prev = 0.0;
+        for k in 0..samples {
+            let (a, b) = (k % 1000, 1000 + k / 1000);
+            let t = n0.theta(a, b);
+            assert!((-1.7320508076..1.7320508076).contains(&t));
+            s1 += t;
+            s2 += t * t;
+            s4 += t * t * t * t;
+            lag_pair += t * prev;
+            lag_step += t * n1.theta(a, b);
+            prev = t;
+        }
+        let n = samples as f64;
+        assert!((s1 / n).abs() < 5e-3, "mean {}", s1 / n);
+        assert!((s2 / n - 1.0).abs() < 5e-3, "variance {}", s2 / n);
+        // Fourth moment of a unit-variance uniform is 9/5.
+        assert!((s4 / n - 1.8).abs() < 1e-2, "fourth moment {}", s4 / n);
+        assert!((lag_pair / n).abs() < 5e-3, "correlation of consecutive pairs {}", lag_pair / n);
+        assert!((lag_step / n).abs() < 5e-3, "correlation of consecutive steps {}", lag_step / n);
+    }
+}

@@ -1,0 +1,46 @@
+use crate::pair::Dpd;
+
+/// What acts between one ordered pair of species: the DPD interaction, and the centre-to-centre offset
+/// R_i + R_j that turns r into the surface distance s = r − R_i − R_j.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairEntry {
+    pub dpd: Dpd,
+    pub offset: f64,
+    /// (offset + cutoff)², the squared centre-to-centre range.
+    pub range2: f64,
+}
+
+/// The species-pair table: entry (a, b) is `None` where the scene declares no interaction between a and b, and
+/// such pairs are skipped after one lookup. The table is symmetric by construction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairTable {
+    species: usize,
+    entries: Vec<Option<PairEntry>>,
+}
+
+impl PairTable {
+    pub fn new(species: usize) -> Self {
+        Self { species, entries: vec![None; species * species] }
+    }
+
+    pub fn species(&self) -> usize {
+        self.species
+    }
+
+    /// Declares `dpd` between species `a` and `b` (both orders), whose radii sum to `offset`.
+    pub fn set_dpd(&mut self, a: usize, b: usize, dpd: Dpd, offset: f64) {
+        let entry = PairEntry { dpd, offset, range2: (offset + dpd.cutoff).powi(2) };
+        self.entries[a * self.species + b] = Some(entry);
+        self.entries[b * self.species + a] = Some(entry);
+    }
+
+    #[inline(always)]
+    pub fn get(&self, a: u16, b: u16) -> Option<&PairEntry> {
+        self.entries[a as usize * self.species + b as usize].as_ref()
+    }
+
+    /// The largest centre-to-centre range of any declared interaction: the neighbour list's cutoff.
+    pub fn max_range(&self) -> f64 {
+        self.entries.iter().flatten().map(|e| e.range2.sqrt()).fold(0.0, f64::max)
+    }
+}

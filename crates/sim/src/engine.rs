@@ -1,0 +1,236 @@
+use plugflow_core::{NeighborList, Particles, SimBox};
+use plugflow_forces::{PairForces, PairNoise, PairTable};
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+
+use crate::body::BodyForce;
+use crate::integrator::Integrator;
+use crate::scene::{Scene, Species};
+use crate::thermo::ThermoSample;
+use crate::{SimError, init};
+
+/// Particles per parallel task of the integrator loops (fixed: the split must not depend on the thread count).
+const CHUNK: usize = 4096;
+
+/// One scene's particles, neighbour list and forces, advanced step by step.
+///
+/// Each step is: drift (positions and first half kick) → rebuild the neighbour list if a particle moved half the
+/// skin → predicted velocities → pair forces → body force → second half kick. Every loop writes only its own
+/// particles' slots and every sum runs in particle order, so a step's result does not depend on the thread count.
+pub struct Engine {
+    simbox: SimBox,
+    particles: Particles,
+    species: Vec<Species>,
+    inv_mass: Vec<f64>,
+    pairs: PairTable,
+    list: NeighborList,
+    pair_forces: PairForces,
+    predicted: [Vec<f64>; 3],
+    body: BodyForce,
+    lambda: f64,
+    dt: f64,
+    seed: u64,
+    step: u64,
+    virial: f64,
+}
+
+impl Engine {
+    /// An engine with the scene's random initial configuration.
+    pub fn new(scene: &Scene) -> Result<Self, SimError> {
+        let particles = init::random_fill(&scene.simbox, &scene.species, scene.kt, scene.seed);
+        Self::with_particles(scene, particles, 0)
+    }
+
+    /// An engine for the scene starting from `particles` at step `step`.
+    pub fn with_particles(scene: &Scene, particles: Particles, step: u64) -> Result<Self, SimError> {
+        let geometry = |e| SimError::Geometry(e, scene.path.clone());
+        let list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin).map_err(geometry)?;
+        let Integrator::GrootWarren { lambda } = scene.integrator;
+        let mut engine = Self {
+            simbox: scene.simbox,
+            inv_mass: scene.species.iter().map(|s| 1.0 / s.mass).collect(),
+            species: scene.species.clone(),
+            pairs: scene.pairs.clone(),
+            list,
+            pair_forces: PairForces::new(),
+            predicted: Default::default(),
+            body: scene.body.clone(),
+            lambda,
+            dt: scene.dt,
+            seed: scene.seed,
+            step,
+            virial: 0.0,
+            particles,
+        };
+        engine.list.build(&engine.simbox, &mut engine.particles);
+        // Forces at the start use the current velocities as the prediction.
+        engine.predicted = engine.particles.vel.clone();
+        engine.compute_forces();
+        Ok(engine)
+    }
+
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    pub fn simbox(&self) -> &SimBox {
+        &self.simbox
+    }
+
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn neighbor_list(&self) -> &NeighborList {
+        &self.list
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        let dt = self.dt;
+        self.drift(dt);
+        if self.list.needs_rebuild(&self.particles) {
+            self.list.build(&self.simbox, &mut self.particles);
+        }
+        self.predict(dt);
+        self.step += 1;
+        self.compute_forces();
+        self.kick(dt);
+    }
+
+    /// r += Δt·v + ½Δt²·a and the first half kick v += ½Δt·a.
+    fn drift(&mut self, dt: f64) {
+        let inv_mass = &self.inv_mass;
+        let p = &mut self.particles;
+        let species = &p.species;
+        for a in 0..3 {
+            p.pos[a].par_chunks_mut(CHUNK).zip(p.vel[a].par_chunks_mut(CHUNK)).zip(p.force[a].par_chunks(CHUNK)).zip(
+                species.par_chunks(CHUNK),
+            )
+            .for_each(|(((x, v), f), s)| {
+                for k in 0..x.len() {
+                    let h = 0.5 * dt * f[k] * inv_mass[s[k] as usize];
+                    // No wrap here: the neighbour list wraps positions when it is rebuilt (see NeighborList).
+                    x[k] += dt * (v[k] + h);
+                    v[k] += h;
+                }
+            });
+        }
+    }
+
+    /// ṽ = v + (λ − ½)·Δt·a: the velocity after the first half kick, moved on to λ·Δt.
+    fn predict(&mut self, dt: f64) {
+        let p = &self.particles;
+        let c = (self.lambda - 0.5) * dt;
+        for a in 0..3 {
+            if c == 0.0 {
+                self.predicted[a].clone_from(&p.vel[a]);
+                continue;
+            }
+            let inv_mass = &self.inv_mass;
+            self.predicted[a].resize(p.len(), 0.0);
+            self.predicted[a]
+                .par_chunks_mut(CHUNK)
+                .zip(p.vel[a].par_chunks(CHUNK))
+                .zip(p.force[a].par_chunks(CHUNK))
+                .zip(p.species.par_chunks(CHUNK))
+                .for_each(|(((u, v), f), s)| {
+                    for k in 0..u.len() {
+                        u[k] = v[k] + c * f[k] * inv_mass[s[k] as usize];
+                    }
+                });
+        }
+    }
+
+    fn compute_forces(&mut self) {
+        let noise = PairNoise::for_step(self.seed, self.step);
+        let inv_sqrt_dt = 1.0 / self.dt.sqrt();
+        self.pair_forces.compute(
+            &self.pairs,
+            &self.list,
+            &self.particles,
+            &self.predicted,
+            noise,
+            inv_sqrt_dt,
+        );
+        self.pair_forces.gather(&self.list, &mut self.particles.force);
+        self.virial = self.pair_forces.virial();
+        self.body.apply(&mut self.particles);
+    }
+
+    /// The second half kick v += ½Δt·a(t+Δt).
+    fn kick(&mut self, dt: f64) {
+        let inv_mass = &self.inv_mass;
+        let p = &mut self.particles;
+        let species = &p.species;
+        for a in 0..3 {
+            p.vel[a].par_chunks_mut(CHUNK).zip(p.force[a].par_chunks(CHUNK)).zip(species.par_chunks(CHUNK)).for_each(
+                |((v, f), s)| {
+                    for k in 0..v.len() {
+                        v[k] += 0.5 * dt * f[k] * inv_mass[s[k] as usize];
+                    }
+                },
+            );
+        }
+    }
+
+    /// Temperature, pressure and momentum now (see [`crate::thermo`] for the conventions).
+    pub fn thermo(&self) -> ThermoSample {
+        let p = &self.particles;
+        let mut twice_kinetic = 0.0;
+        let mut momentum = [0.0; 3];
+        for i in 0..p.len() {
+            let m = self.species[p.species[i] as usize].mass;
+            let (vx, vy, vz) = (p.vel[0][i], p.vel[1][i], p.vel[2][i]);
+            twice_kinetic += m * (vx * vx + vy * vy + vz * vz);
+            momentum[0] += m * vx;
+            momentum[1] += m * vy;
+            momentum[2] += m * vz;
+        }
+        let dof = (3 * p.len() - 3) as f64;
+        ThermoSample {
+            step: self.step,
+            time: self.step as f64 * self.dt,
+            kt: twice_kinetic / dof,
+            pressure: (twice_kinetic + self.virial) / (3.0 * self.simbox.volume()),
+            momentum,
+        }
+    }
+
+    /// The first non-finite coordinate, if any, as a message naming the particle.
+    pub fn find_non_finite(&self) -> Option<String> {
+        let p = &self.particles;
+        for i in 0..p.len() {
+            for a in 0..3 {
+                for (what, v) in [("position", p.pos[a][i]), ("velocity", p.vel[a][i]), ("force", p.force[a][i])] {
+                    if !v.is_finite() {
+                        return Some(format!("particle {} has a non-finite {what} ({v})", p.id[i]));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// SHA-256 of the ids, positions and velocities in id order (little-endian u32 id, then x, y, z, vx, vy, vz
+    /// as little-endian f64), so two runs can be compared bit for bit.
+    pub fn state_sha256(&self) -> String {
+        let p = &self.particles;
+        let mut h = Sha256::new();
+        for k in p.order_by_id() {
+            let i = k as usize;
+            h.update(p.id[i].to_le_bytes());
+            for a in 0..3 {
+                h.update(p.pos[a][i].to_le_bytes());
+            }
+            for a in 0..3 {
+                h.update(p.vel[a][i].to_le_bytes());
+            }
+        }
+        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+}

@@ -1,0 +1,23 @@
+use std::path::PathBuf;
+
+/// Everything that can go wrong in this crate. Scene errors name the file and the key; run errors name the step.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("{file}: cannot read: {source}")]
+    Read { file: PathBuf, source: std::io::Error },
+    #[error("{file}: {message}")]
+    Parse { file: PathBuf, message: String },
+    #[error("{file}: {key}: {message}")]
+    Invalid { file: PathBuf, key: String, message: String },
+    #[error("--set {assignment}: {message}")]
+    Override { assignment: String, message: String },
+    #[error("{file}: {0}", file = .1.display())]
+    Geometry(plugflow_core::GeometryError, PathBuf),
+    #[error(
+        "the run became unstable at step {step}: {cause}. This usually means the time step is too large for the \
+         forces in the scene; reduce run.dt"
+    )]
+    Unstable { step: u64, cause: String },
+    #[error("observer failed at step {step}: {message}")]
+    Observer { step: u64, message: String },
+}

@@ -1,0 +1,18 @@
+//! Time integration.
+//!
+//! The modified velocity Verlet of Groot & Warren (J. Chem. Phys. 107, 4423 (1997), Eq. 15): with a = F/m,
+//!
+//!   r(t+Δt)  = r + Δt·v + ½Δt²·a(t)
+//!   ṽ(t+Δt)  = v + λ·Δt·a(t)                  the prediction the dissipative force sees
+//!   a(t+Δt)  = F(r(t+Δt), ṽ(t+Δt)) / m
+//!   v(t+Δt)  = v + ½Δt·(a(t) + a(t+Δt))
+//!
+//! λ = 0.5 is the standard velocity Verlet (what LAMMPS `fix nve` does with `pair_style dpd`); Groot & Warren
+//! found λ ≈ 0.65 best for a = 25, n = 3. The engine splits the update into a drift (positions and the first half
+//! kick) and a kick (the second half), with the force evaluation between them.
+
+/// The integrators a scene can choose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integrator {
+    GrootWarren { lambda: f64 },
+}

@@ -1,0 +1,24 @@
+//! # plugflow-sim: scenes, the engine and the run loop
+//!
+//! - [`scene`]: the TOML scene format ([`scene::SceneFile`], unknown keys rejected), command-line overrides
+//!   (`--set key.path=value`), and validation into a [`Scene`] whose every error names the file and the key.
+//! - [`Engine`]: particle state, neighbour list and force field of one scene, advanced by the modified velocity
+//!   Verlet of Groot & Warren ([`integrator`]), with the scene's [`body::BodyForce`].
+//! - [`thermo`]: instantaneous temperature, pressure and momentum, and block-averaged means with standard errors.
+//! - [`run`]: the run loop, which drives an [`Engine`] for a number of steps and reports to an [`run::Observer`]
+//!   (the CLI's progress bar and thermo writer), ending in a [`run::RunSummary`].
+//!
+//! Data flows scene → engine → observer; this crate writes no files itself.
+
+pub mod body;
+mod engine;
+mod error;
+pub mod init;
+pub mod integrator;
+pub mod run;
+pub mod scene;
+pub mod thermo;
+
+pub use engine::Engine;
+pub use error::SimError;
+pub use scene::Scene;

@@ -1,0 +1,124 @@
+//! The run loop: steps an [`Engine`], samples thermo, reports to an [`Observer`], and summarises.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::thermo::{ThermoSample, block_estimate};
+use crate::{Engine, Scene, SimError};
+
+/// A temperature above this multiple of the thermostat's is a run-away, not a fluctuation.
+const RUNAWAY_FACTOR: f64 = 10.0;
+
+/// What the run loop tells the outside world while it runs.
+pub trait Observer {
+    /// A row of the thermo time series, every `output.thermo_interval` steps and at the first and last step.
+    fn thermo(&mut self, sample: &ThermoSample) -> Result<(), String>;
+    /// Called after every step with the number done and the total.
+    fn progress(&mut self, _done: u64, _total: u64) {}
+}
+
+/// An observer that keeps nothing.
+pub struct Quiet;
+
+impl Observer for Quiet {
+    fn thermo(&mut self, _: &ThermoSample) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// The outcome of a run, written by the CLI as `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    pub title: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub dt: f64,
+    pub threads: usize,
+    pub seed: u64,
+    /// Wall time of the step loop alone (set-up excluded, as in LAMMPS's "Loop time").
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub temperature_mean: f64,
+    pub temperature_stderr: f64,
+    pub pressure_mean: f64,
+    pub pressure_stderr: f64,
+    /// Fraction of the run left out of the means, and the number of samples in them.
+    pub equilibration_fraction: f64,
+    pub samples: usize,
+    pub momentum_final: [f64; 3],
+    pub state_sha256: String,
+    pub neighbor_builds: u64,
+    pub neighbor_pairs_per_particle: f64,
+}
+
+/// Runs `scene.steps` steps of `engine`. Means are taken over samples every `output.sample_interval` steps after
+/// the first `equilibration_fraction` of the run; errors are block averages over `output.blocks` blocks.
+pub fn run(engine: &mut Engine, scene: &Scene, observer: &mut dyn Observer) -> Result<RunSummary, SimError> {
+    let out = &scene.output;
+    let steps = scene.steps;
+    let first = engine.step_count();
+    let last = first + steps;
+    let equilibrated = first + (out.equilibration_fraction * steps as f64).ceil() as u64;
+    let builds_before = engine.neighbor_list().builds();
+    let (mut kts, mut pressures) = (Vec::new(), Vec::new());
+    let emit = |observer: &mut dyn Observer, s: &ThermoSample| {
+        observer.thermo(s).map_err(|message| SimError::Observer { step: s.step, message })
+    };
+    emit(observer, &engine.thermo())?;
+    let started = Instant::now();
+    for _ in 0..steps {
+        engine.step();
+        let step = engine.step_count();
+        let sampled = step % out.sample_interval == 0 && step > equilibrated;
+        let reported = step % out.thermo_interval == 0 || step == last;
+        if sampled || reported {
+            let s = engine.thermo();
+            check_stable(engine, &s, scene.kt)?;
+            if sampled {
+                kts.push(s.kt);
+                pressures.push(s.pressure);
+            }
+            if reported {
+                emit(observer, &s)?;
+            }
+        }
+        observer.progress(step - first, steps);
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let n = engine.particles().len();
+    let t = block_estimate(&kts, out.blocks);
+    let p = block_estimate(&pressures, out.blocks);
+    Ok(RunSummary {
+        title: scene.file.title.clone(),
+        particles: n,
+        steps,
+        dt: engine.dt(),
+        threads: rayon::current_num_threads(),
+        seed: scene.seed,
+        wall_seconds: wall,
+        particle_steps_per_second: n as f64 * steps as f64 / wall,
+        temperature_mean: t.mean,
+        temperature_stderr: t.stderr,
+        pressure_mean: p.mean,
+        pressure_stderr: p.stderr,
+        equilibration_fraction: out.equilibration_fraction,
+        samples: t.samples,
+        momentum_final: engine.thermo().momentum,
+        state_sha256: engine.state_sha256(),
+        neighbor_builds: engine.neighbor_list().builds() - builds_before,
+        neighbor_pairs_per_particle: engine.neighbor_list().pairs() as f64 / n as f64,
+    })
+}
+
+fn check_stable(engine: &Engine, s: &ThermoSample, kt: f64) -> Result<(), SimError> {
+    let unstable = |cause: String| Err(SimError::Unstable { step: s.step, cause });
+    if !s.kt.is_finite() || !s.pressure.is_finite() {
+        let cause = engine.find_non_finite().unwrap_or_else(|| format!("kT = {}, p = {}", s.kt, s.pressure));
+        return unstable(cause);
+    }
+    if s.kt > RUNAWAY_FACTOR * kt {
+        return unstable(format!("the temperature ran away to kT = {:.3} (thermostat at {kt})", s.kt));
+    }
+    Ok(())
+}

@@ -1,0 +1,494 @@
+//! The scene file: what is simulated, how, and for how long. See `docs/scene-format.md` for every key, its unit
+//! and its default; the structs below are that format, and `deny_unknown_fields` makes a misspelt key an error.
+//!
+//! Loading is two steps, as in ruff: the TOML is parsed (with `--set` overrides applied to the document first)
+//! into a [`SceneFile`], then validated into a [`Scene`], which holds derived quantities (particle counts, the
+//! pair table) and can no longer be wrong.
+
+use std::path::{Path, PathBuf};
+
+use plugflow_core::SimBox;
+use plugflow_forces::{PairTable, pair::Dpd};
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+use crate::body::BodyForce;
+use crate::integrator::Integrator;
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_kt() -> f64 {
+    1.0
+}
+fn default_lambda() -> f64 {
+    0.5
+}
+fn default_skin() -> f64 {
+    0.3
+}
+fn default_cutoff() -> f64 {
+    1.0
+}
+fn default_thermo_interval() -> u64 {
+    100
+}
+fn default_sample_interval() -> u64 {
+    10
+}
+fn default_equilibration() -> f64 {
+    0.2
+}
+fn default_blocks() -> usize {
+    10
+}
+
+/// The scene as written in TOML.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// A free-text title, copied into outputs.
+    #[serde(default)]
+    pub title: String,
+    /// Seed of the initial configuration and of the pair noise.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Thermostat temperature kT, in energy units.
+    #[serde(rename = "kT", default = "default_kt")]
+    pub kt: f64,
+    #[serde(rename = "box")]
+    pub simbox: BoxSection,
+    pub run: RunSection,
+    #[serde(default)]
+    pub integrator: IntegratorSection,
+    #[serde(default)]
+    pub neighbor: NeighborSection,
+    pub species: Vec<SpeciesSection>,
+    #[serde(default)]
+    pub pairs: Vec<PairSection>,
+    #[serde(default)]
+    pub body_force: Option<BodyForceSection>,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSection {
+    /// Edge lengths [L_x, L_y, L_z] of the periodic box, in r_c.
+    pub lengths: [f64; 3],
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Time step Δt, in DPD time units.
+    pub dt: f64,
+    /// Number of steps.
+    pub steps: u64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum IntegratorSection {
+    /// Modified velocity Verlet of Groot & Warren (1997); λ = 0.5 is plain velocity Verlet.
+    GrootWarren {
+        #[serde(default = "default_lambda")]
+        lambda: f64,
+    },
+}
+
+impl Default for IntegratorSection {
+    fn default() -> Self {
+        Self::GrootWarren { lambda: default_lambda() }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSection {
+    /// Verlet skin, in r_c: the list holds pairs within cutoff + skin and is rebuilt after a particle has moved
+    /// skin/2. 0.3 was the fastest on the standard fluid (see docs/performance.md).
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+
+impl Default for NeighborSection {
+    fn default() -> Self {
+        Self { skin: default_skin() }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SpeciesSection {
+    pub name: String,
+    /// Particle mass, in m_fluid.
+    pub mass: f64,
+    /// Radius of a finite-size particle, in r_c; 0 for point particles.
+    #[serde(default)]
+    pub radius: f64,
+    /// Fill the box at this number density (particles per r_c³)...
+    #[serde(default)]
+    pub number_density: Option<f64>,
+    /// ...or place exactly this many particles.
+    #[serde(default)]
+    pub count: Option<u64>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PairSection {
+    /// DPD conservative, dissipative and random forces (MODEL.md "Pair forces").
+    Dpd {
+        /// The two species, by name.
+        species: [String; 2],
+        /// Conservative amplitude a, in kT/r_c.
+        a: f64,
+        /// Friction γ, in m/τ.
+        gamma: f64,
+        /// Range of the weight function measured from the surfaces, in r_c.
+        #[serde(default = "default_cutoff")]
+        cutoff: f64,
+    },
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum BodyForceSection {
+    /// The same force on every particle of the listed species.
+    Constant { force: [f64; 3], species: Vec<String> },
+    /// Reverse Poiseuille flow (Backer et al. 2005): +g x̂ for y < L_y/2, −g x̂ above, on the listed species.
+    ReversePoiseuille { g: f64, species: Vec<String> },
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Steps between rows of the thermo time series.
+    #[serde(default = "default_thermo_interval")]
+    pub thermo_interval: u64,
+    /// Steps between samples that enter the means (as LAMMPS `fix ave/time` every 10).
+    #[serde(default = "default_sample_interval")]
+    pub sample_interval: u64,
+    /// Fraction of the run, from its start, left out of the means as equilibration.
+    #[serde(default = "default_equilibration")]
+    pub equilibration_fraction: f64,
+    /// Number of blocks for the block-averaged standard errors.
+    #[serde(default = "default_blocks")]
+    pub blocks: usize,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self {
+            thermo_interval: default_thermo_interval(),
+            sample_interval: default_sample_interval(),
+            equilibration_fraction: default_equilibration(),
+            blocks: default_blocks(),
+        }
+    }
+}
+
+/// A species after validation, with its particle count resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Species {
+    pub name: String,
+    pub mass: f64,
+    pub radius: f64,
+    pub count: u64,
+}
+
+/// Output settings after validation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSettings {
+    pub thermo_interval: u64,
+    pub sample_interval: u64,
+    pub equilibration_fraction: f64,
+    pub blocks: usize,
+}
+
+/// A validated scene: everything the engine needs, with counts and tables derived.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Where it came from (for messages) and the file as read, overrides applied (for provenance).
+    pub path: PathBuf,
+    pub file: SceneFile,
+    /// The TOML text after overrides, which reproduces this scene exactly.
+    pub text: String,
+    pub simbox: SimBox,
+    pub kt: f64,
+    pub seed: u64,
+    pub dt: f64,
+    pub steps: u64,
+    pub integrator: Integrator,
+    pub skin: f64,
+    pub species: Vec<Species>,
+    pub pairs: PairTable,
+    pub body: BodyForce,
+    pub output: OutputSettings,
+}
+
+impl Scene {
+    /// Reads, overrides and validates the scene at `path`.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, SimError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| SimError::Read { file: path.to_path_buf(), source })?;
+        Self::from_toml(&text, path, overrides)
+    }
+
+    /// As [`Scene::load`], from text; `path` only names the source in messages.
+    pub fn from_toml(text: &str, path: &Path, overrides: &[String]) -> Result<Self, SimError> {
+        let text = apply_overrides(text, path, overrides)?;
+        let file: SceneFile = toml::from_str(&text)
+            .map_err(|e| SimError::Parse { file: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+        Self::validate(file, text, path)
+    }
+
+    /// The number of particles of all species.
+    pub fn particle_count(&self) -> u64 {
+        self.species.iter().map(|s| s.count).sum()
+    }
+
+    fn validate(file: SceneFile, text: String, path: &Path) -> Result<Self, SimError> {
+        let bad = |key: &str, message: String| SimError::Invalid { file: path.to_path_buf(), key: key.into(), message };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(bad(key, format!("must be positive and finite, got {v}"))) }
+        };
+
+        for (a, l) in ["x", "y", "z"].iter().zip(file.simbox.lengths) {
+            positive(&format!("box.lengths ({a})"), l)?;
+        }
+        let simbox = SimBox::new(file.simbox.lengths).map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
+        let kt = positive("kT", file.kt)?;
+        let dt = positive("run.dt", file.run.dt)?;
+        if file.run.steps == 0 {
+            return Err(bad("run.steps", "must be at least 1".into()));
+        }
+        let integrator = match file.integrator {
+            IntegratorSection::GrootWarren { lambda } => {
+                if !(0.0..=1.0).contains(&lambda) {
+                    return Err(bad("integrator.lambda", format!("must lie in [0, 1], got {lambda}")));
+                }
+                Integrator::GrootWarren { lambda }
+            }
+        };
+        let skin = file.neighbor.skin;
+        if !(skin.is_finite() && skin >= 0.0) {
+            return Err(bad("neighbor.skin", format!("must be non-negative and finite, got {skin}")));
+        }
+
+        if file.species.is_empty() {
+            return Err(bad("species", "at least one species is needed".into()));
+        }
+        let mut species = Vec::with_capacity(file.species.len());
+        for (k, s) in file.species.iter().enumerate() {
+            let key = |field: &str| format!("species[{k}].{field} ({})", s.name);
+            if s.name.is_empty() {
+                return Err(bad(&format!("species[{k}].name"), "must not be empty".into()));
+            }
+            if file.species[..k].iter().any(|o| o.name == s.name) {
+                return Err(bad(&key("name"), "declared twice".into()));
+            }
+            let mass = positive(&key("mass"), s.mass)?;
+            if s.radius != 0.0 {
+                return Err(bad(
+                    &key("radius"),
+                    "finite-size species (colloids) are not implemented yet; only point particles (radius 0)".into(),
+                ));
+            }
+            let count = match (s.number_density, s.count) {
+                (Some(n), None) => {
+                    positive(&key("number_density"), n)?;
+                    (n * simbox.volume()).round() as u64
+                }
+                (None, Some(c)) => c,
+                _ => return Err(bad(&key("number_density"), "give exactly one of number_density and count".into())),
+            };
+            if count > u32::MAX as u64 / 2 {
+                return Err(bad(&key("count"), format!("{count} particles is more than this engine can index")));
+            }
+            species.push(Species { name: s.name.clone(), mass, radius: s.radius, count });
+        }
+        if species.iter().map(|s| s.count).sum::<u64>() < 2 {
+            return Err(bad("species", "the scene has fewer than two particles".into()));
+        }
+        let index = |key: &str, name: &str| {
+            species.iter().position(|s| s.name == name).ok_or_else(|| {
+                let known: Vec<&str> = species.iter().map(|s| s.name.as_str()).collect();
+                bad(key, format!("unknown species \"{name}\" (declared: {})", known.join(", ")))
+            })
+        };
+
+        let mut pairs = PairTable::new(species.len());
+        let mut declared = Vec::new();
+        for (k, p) in file.pairs.iter().enumerate() {
+            match p {
+                PairSection::Dpd { species: names, a, gamma, cutoff } => {
+                    let key = |field: &str| format!("pairs[{k}].{field}");
+                    let si = index(&key("species"), &names[0])?;
+                    let sj = index(&key("species"), &names[1])?;
+                    if declared.contains(&(si.min(sj), si.max(sj))) {
+                        return Err(bad(&key("species"), format!("{} – {} declared twice", names[0], names[1])));
+                    }
+                    declared.push((si.min(sj), si.max(sj)));
+                    if !a.is_finite() {
+                        return Err(bad(&key("a"), format!("must be finite, got {a}")));
+                    }
+                    if !(gamma.is_finite() && *gamma >= 0.0) {
+                        return Err(bad(&key("gamma"), format!("must be non-negative and finite, got {gamma}")));
+                    }
+                    let cutoff = positive(&key("cutoff"), *cutoff)?;
+                    let offset = species[si].radius + species[sj].radius;
+                    pairs.set_dpd(si, sj, Dpd::new(*a, *gamma, kt, cutoff), offset);
+                }
+            }
+        }
+        if pairs.max_range() == 0.0 {
+            return Err(bad("pairs", "no pair interaction is declared; an ideal gas needs no neighbour list".into()));
+        }
+        plugflow_core::CellGrid::new(&simbox, pairs.max_range() + skin)
+            .map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
+
+        let body = match &file.body_force {
+            None => BodyForce::None,
+            Some(section) => {
+                let mask = |names: &[String]| -> Result<Vec<bool>, SimError> {
+                    let mut m = vec![false; species.len()];
+                    if names.is_empty() {
+                        return Err(bad("body_force.species", "list at least one species".into()));
+                    }
+                    for n in names {
+                        m[index("body_force.species", n)?] = true;
+                    }
+                    Ok(m)
+                };
+                match section {
+                    BodyForceSection::Constant { force, species: names } => {
+                        if force.iter().any(|f| !f.is_finite()) {
+                            return Err(bad("body_force.force", format!("must be finite, got {force:?}")));
+                        }
+                        BodyForce::Constant { force: *force, on: mask(names)? }
+                    }
+                    BodyForceSection::ReversePoiseuille { g, species: names } => {
+                        if !g.is_finite() {
+                            return Err(bad("body_force.g", format!("must be finite, got {g}")));
+                        }
+                        BodyForce::ReversePoiseuille {
+                            g: *g,
+                            half_height: 0.5 * simbox.lengths()[1],
+                            height: simbox.lengths()[1],
+                            on: mask(names)?,
+                        }
+                    }
+                }
+            }
+        };
+
+        let o = &file.output;
+        for (key, v) in [("output.thermo_interval", o.thermo_interval), ("output.sample_interval", o.sample_interval)] {
+            if v == 0 {
+                return Err(bad(key, "must be at least 1".into()));
+            }
+        }
+        if !(0.0..1.0).contains(&o.equilibration_fraction) {
+            return Err(bad(
+                "output.equilibration_fraction",
+                format!("must lie in [0, 1), got {}", o.equilibration_fraction),
+            ));
+        }
+        if o.blocks < 2 {
+            return Err(bad("output.blocks", format!("at least 2 blocks are needed for an error bar, got {}", o.blocks)));
+        }
+        let output = OutputSettings {
+            thermo_interval: o.thermo_interval,
+            sample_interval: o.sample_interval,
+            equilibration_fraction: o.equilibration_fraction,
+            blocks: o.blocks,
+        };
+
+        Ok(Self {
+            path: path.to_path_buf(),
+            seed: file.seed,
+            steps: file.run.steps,
+            file,
+            text,
+            simbox,
+            kt,
+            dt,
+            integrator,
+            skin,
+            species,
+            pairs,
+            body,
+            output,
+        })
+    }
+}
+
+/// Applies `key.path=value` assignments to the TOML document. Path segments name tables or, as numbers, entries
+/// of arrays (`pairs.0.a=20`); the value is read as a TOML value (`0.02`, `[12, 50, 12]`, `"fluid"`), and as a
+/// bare string when it is not one (`integrator.kind=groot-warren`). Missing tables are created, so that a whole
+/// section can be given from the command line; unknown keys are then rejected like any other.
+pub fn apply_overrides(text: &str, path: &Path, overrides: &[String]) -> Result<String, SimError> {
+    if overrides.is_empty() {
+        return Ok(text.to_string());
+    }
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| SimError::Parse { file: path.to_path_buf(), message: e.to_string() })?;
+    for assignment in overrides {
+        let fail = |message: String| SimError::Override { assignment: assignment.clone(), message };
+        let (key, raw) = assignment.split_once('=').ok_or_else(|| fail("expected key.path=value".into()))?;
+        let segments: Vec<&str> = key.trim().split('.').collect();
+        if segments.iter().any(|s| s.trim().is_empty()) {
+            return Err(fail("empty segment in the key path".into()));
+        }
+        assign(doc.as_item_mut(), &segments, parse_value(raw.trim()), "").map_err(fail)?;
+    }
+    Ok(doc.to_string())
+}
+
+/// Sets `segments` below `item` (reached by the path `here`) to `value`.
+fn assign(item: &mut toml_edit::Item, segments: &[&str], value: toml_edit::Value, here: &str) -> Result<(), String> {
+    let Some((&seg, rest)) = segments.split_first() else { return Ok(()) };
+    let path = if here.is_empty() { seg.to_string() } else { format!("{here}.{seg}") };
+    let Ok(idx) = seg.parse::<usize>() else {
+        let table = item.as_table_like_mut().ok_or_else(|| format!("{here} is not a table"))?;
+        return assign_key(table, seg, rest, value, &path);
+    };
+    let missing = |len: usize| format!("{here} has {len} entries, no entry {idx}");
+    if let Some(tables) = item.as_array_of_tables_mut() {
+        let len = tables.len();
+        let table = tables.get_mut(idx).ok_or_else(|| missing(len))?;
+        let Some((&next, rest)) = rest.split_first() else { return Err(format!("{path} is a table; set one of its keys")) };
+        return assign_key(table, next, rest, value, &format!("{path}.{next}"));
+    }
+    let array = item.as_array_mut().ok_or_else(|| format!("{here} is not an array"))?;
+    if !rest.is_empty() {
+        return Err(format!("{path} is a plain value, it has no keys"));
+    }
+    if idx >= array.len() {
+        return Err(missing(array.len()));
+    }
+    array.replace(idx, value);
+    Ok(())
+}
+
+fn assign_key(
+    table: &mut dyn toml_edit::TableLike,
+    key: &str,
+    rest: &[&str],
+    value: toml_edit::Value,
+    path: &str,
+) -> Result<(), String> {
+    if rest.is_empty() {
+        table.insert(key, toml_edit::Item::Value(value));
+        return Ok(());
+    }
+    assign(table.entry(key).or_insert(toml_edit::table()), rest, value, path)
+}
+
+fn parse_value(raw: &str) -> toml_edit::Value {
+    raw.parse::<toml_edit::Value>().unwrap_or_else(|_| toml_edit::Value::from(raw))
+}
