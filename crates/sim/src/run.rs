@@ -39,6 +39,9 @@ pub struct RunSummary {
     /// Wall time of the step loop alone (set-up excluded, as in LAMMPS's "Loop time").
     pub wall_seconds: f64,
     pub particle_steps_per_second: f64,
+    /// The rate over the steps after equilibration alone: the number to compare with a peer code's timed
+    /// segment, which starts from an equilibrated fluid (list rebuilds are more frequent while it is hot).
+    pub equilibrated_particle_steps_per_second: f64,
     pub temperature_mean: f64,
     pub temperature_stderr: f64,
     pub pressure_mean: f64,
@@ -55,6 +58,17 @@ pub struct RunSummary {
 /// Runs `scene.steps` steps of `engine`. Means are taken over samples every `output.sample_interval` steps after
 /// the first `equilibration_fraction` of the run; errors are block averages over `output.blocks` blocks.
 pub fn run(engine: &mut Engine, scene: &Scene, observer: &mut dyn Observer) -> Result<RunSummary, SimError> {
+    run_with(engine, scene, observer, &mut |_| {})
+}
+
+/// As [`run`], calling `after_step` with the engine after every step (for measurements that need the particles,
+/// such as velocity profiles, before the recorder exists).
+pub fn run_with(
+    engine: &mut Engine,
+    scene: &Scene,
+    observer: &mut dyn Observer,
+    after_step: &mut dyn FnMut(&Engine),
+) -> Result<RunSummary, SimError> {
     let out = &scene.output;
     let steps = scene.steps;
     let first = engine.step_count();
@@ -67,6 +81,7 @@ pub fn run(engine: &mut Engine, scene: &Scene, observer: &mut dyn Observer) -> R
     };
     emit(observer, &engine.thermo())?;
     let started = Instant::now();
+    let mut equilibrated_at = None;
     for _ in 0..steps {
         engine.step();
         let step = engine.step_count();
@@ -83,10 +98,16 @@ pub fn run(engine: &mut Engine, scene: &Scene, observer: &mut dyn Observer) -> R
                 emit(observer, &s)?;
             }
         }
+        if step == equilibrated {
+            equilibrated_at = Some(Instant::now());
+        }
+        after_step(engine);
         observer.progress(step - first, steps);
     }
     let wall = started.elapsed().as_secs_f64();
     let n = engine.particles().len();
+    let after = equilibrated_at.map_or(started, |t| t).elapsed().as_secs_f64();
+    let after_steps = if equilibrated_at.is_some() { last - equilibrated } else { steps };
     let t = block_estimate(&kts, out.blocks);
     let p = block_estimate(&pressures, out.blocks);
     Ok(RunSummary {
@@ -98,6 +119,7 @@ pub fn run(engine: &mut Engine, scene: &Scene, observer: &mut dyn Observer) -> R
         seed: scene.seed,
         wall_seconds: wall,
         particle_steps_per_second: n as f64 * steps as f64 / wall,
+        equilibrated_particle_steps_per_second: n as f64 * after_steps as f64 / after,
         temperature_mean: t.mean,
         temperature_stderr: t.stderr,
         pressure_mean: p.mean,

@@ -1,0 +1,88 @@
+//! Exact properties of the engine: momentum conservation, the body force's impulse, and bit-identical
+//! trajectories for any number of threads.
+
+use plugflow_sim::{Engine, Scene};
+
+const FLUID: &str = r#"
+seed = 7
+[box]
+lengths = [8.0, 9.0, 10.0]
+[run]
+dt = 0.01
+steps = 300
+[[species]]
+name = "fluid"
+mass = 1.0
+number_density = 3.0
+[[pairs]]
+kind = "dpd"
+species = ["fluid", "fluid"]
+a = 25.0
+gamma = 4.5
+"#;
+
+fn scene(overrides: &[&str]) -> Scene {
+    let sets: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Scene::from_toml(FLUID, "inline.toml".as_ref(), &sets).expect("scene")
+}
+
+fn run(scene: &Scene, threads: usize) -> Engine {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+    pool.install(|| {
+        let mut e = Engine::new(scene).expect("engine");
+        for _ in 0..scene.steps {
+            e.step();
+        }
+        e
+    })
+}
+
+#[test]
+fn total_momentum_is_conserved_to_round_off() {
+    // Each pair force is added to i and subtracted from j with the same bits, so Σ F vanishes up to the rounding
+    // of the per-particle sums: about sqrt(N)·ε·|F| ≈ 1e-13 per step for N = 2160, |F| ~ 30. Over 300 steps the
+    // drift stays below 1e-10; a pair force applied to one side only would give O(1).
+    let s = scene(&[]);
+    let e0 = Engine::new(&s).expect("engine");
+    let p0 = e0.thermo().momentum;
+    let e = run(&s, 2);
+    let p = e.thermo().momentum;
+    for a in 0..3 {
+        assert!((p[a] - p0[a]).abs() < 1e-10, "axis {a}: momentum {} → {}", p0[a], p[a]);
+    }
+    assert!(e.neighbor_list().builds() > 5, "the test must cross several list rebuilds");
+}
+
+#[test]
+fn a_constant_body_force_adds_exactly_its_impulse() {
+    // dP/dt = N·F exactly (the pair forces cancel), so after t = steps·Δt, P_x = N·F·t up to round-off.
+    let s = scene(&["body_force.kind=constant", "body_force.force=[0.05, 0, 0]", "body_force.species=[\"fluid\"]"]);
+    let e = run(&s, 2);
+    let n = e.particles().len() as f64;
+    let expected = n * 0.05 * s.steps as f64 * s.dt;
+    let p = e.thermo().momentum;
+    assert!((p[0] - expected).abs() < 1e-9 * expected, "P_x = {} vs N·F·t = {expected}", p[0]);
+    assert!(p[1].abs() < 1e-10 && p[2].abs() < 1e-10);
+}
+
+#[test]
+fn one_and_two_threads_give_the_bit_identical_trajectory() {
+    let s = scene(&["run.steps=200"]);
+    let one = run(&s, 1);
+    let two = run(&s, 2);
+    assert_eq!(one.state_sha256(), two.state_sha256());
+    assert_eq!(one.thermo(), two.thermo());
+    // And the hash is sensitive: another seed gives another state.
+    let other = run(&scene(&["run.steps=200", "seed=8"]), 2);
+    assert_ne!(one.state_sha256(), other.state_sha256());
+}
+
+#[test]
+fn a_blown_up_time_step_is_reported_with_its_step() {
+    // Δt = 0.5 is an order of magnitude past the DPD stability limit: the temperature runs away within steps.
+    let s = scene(&["run.dt=0.5", "run.steps=200", "output.thermo_interval=1", "output.sample_interval=1"]);
+    let mut e = Engine::new(&s).expect("engine");
+    let err = plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
+    let msg = err.to_string();
+    assert!(msg.contains("unstable at step") && msg.contains("reduce run.dt"), "{msg}");
+}
