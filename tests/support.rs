@@ -13,15 +13,20 @@ pub fn repo() -> PathBuf {
 /// Loads `pipelines/scenes/<name>` with `--set`-style overrides.
 pub fn scene(name: &str, overrides: &[&str]) -> Scene {
     let sets: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    Scene::load(&repo().join("pipelines/scenes").join(name), &sets).unwrap_or_else(|e| panic!("{e}"))
+    Scene::load(&repo().join("pipelines/scenes").join(name), &sets)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Runs a scene on two threads (the CI machine's cores), calling `after_step` with the engine after every step.
 pub fn run_observed(scene: &Scene, after_step: &mut (dyn FnMut(&Engine) + Send)) -> RunSummary {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("thread pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("thread pool");
     pool.install(|| {
         let mut engine = Engine::new(scene).unwrap_or_else(|e| panic!("{e}"));
-        plugflow_sim::run::run_with(&mut engine, scene, &mut Quiet, after_step).unwrap_or_else(|e| panic!("{e}"))
+        plugflow_sim::run::run_with(&mut engine, scene, &mut Quiet, after_step)
+            .unwrap_or_else(|e| panic!("{e}"))
     })
 }
 
@@ -49,7 +54,11 @@ pub fn lammps_reference(dt: f64) -> Reference {
         .iter()
         .find(|r| (r["dt"].as_f64().unwrap_or(f64::NAN) - dt).abs() < 1e-12)
         .unwrap_or_else(|| panic!("no LAMMPS reference at dt = {dt}"));
-    let f = |k: &str| run[k].as_f64().unwrap_or_else(|| panic!("reference field {k}"));
+    let f = |k: &str| {
+        run[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("reference field {k}"))
+    };
     Reference {
         temperature: f("temperature_mean"),
         temperature_stderr: f("temperature_stderr"),

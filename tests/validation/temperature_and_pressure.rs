@@ -28,11 +28,18 @@ fn report(label: &str, r: &RunSummary, lammps: Option<&Reference>) {
 /// 1 % (the tolerance; the two statistical errors are 0.02 % each, so 1 % would catch any missing or
 /// mis-signed virial term, which moves p by several units).
 fn matches_lammps(dt: f64, steps: u64) -> RunSummary {
-    let s = scene("fluid.toml", &[&format!("run.dt={dt}"), &format!("run.steps={steps}")]);
+    let s = scene(
+        "fluid.toml",
+        &[&format!("run.dt={dt}"), &format!("run.steps={steps}")],
+    );
     let r = run(&s);
     let lammps = lammps_reference(dt);
     report(&format!("λ = 0.5, Δt = {dt}"), &r, Some(&lammps));
-    assert!(r.temperature_stderr < 1e-3, "run too short: kT stderr {}", r.temperature_stderr);
+    assert!(
+        r.temperature_stderr < 1e-3,
+        "run too short: kT stderr {}",
+        r.temperature_stderr
+    );
     let sigma = (r.temperature_stderr.powi(2) + lammps.temperature_stderr.powi(2)).sqrt();
     let diff = (r.temperature_mean - lammps.temperature).abs();
     assert!(
@@ -43,7 +50,13 @@ fn matches_lammps(dt: f64, steps: u64) -> RunSummary {
         3.0 * sigma
     );
     let rel = (r.pressure_mean - lammps.pressure).abs() / lammps.pressure;
-    assert!(rel < 0.01, "p = {} vs LAMMPS {}: {:.2} % apart", r.pressure_mean, lammps.pressure, 100.0 * rel);
+    assert!(
+        rel < 0.01,
+        "p = {} vs LAMMPS {}: {:.2} % apart",
+        r.pressure_mean,
+        lammps.pressure,
+        100.0 * rel
+    );
     r
 }
 
@@ -51,13 +64,21 @@ fn matches_lammps(dt: f64, steps: u64) -> RunSummary {
 fn velocity_verlet_temperature_and_pressure_match_lammps_at_dt_0_01() {
     let r = matches_lammps(0.01, 10_000);
     // MODEL.md: simulations of this exact fluid give p ≈ 23.7 (Groot & Warren's fit, 25.7, over-predicts).
-    assert!((r.pressure_mean - 23.7).abs() < 0.237, "p = {} is not within 1 % of 23.7", r.pressure_mean);
+    assert!(
+        (r.pressure_mean - 23.7).abs() < 0.237,
+        "p = {} is not within 1 % of 23.7",
+        r.pressure_mean
+    );
 }
 
 #[test]
 fn velocity_verlet_temperature_rises_at_dt_0_04_as_in_lammps() {
     let r = matches_lammps(0.04, 3000);
-    assert!(r.temperature_mean > 1.02, "kT = {}: the known rise to ≈ 1.028 is missing", r.temperature_mean);
+    assert!(
+        r.temperature_mean > 1.02,
+        "kT = {}: the known rise to ≈ 1.028 is missing",
+        r.temperature_mean
+    );
 }
 
 /// kT within 0.5 % of the thermostat at Δt = 0.01 (the bound). Plain velocity Verlet (λ = 0.5) sits on
@@ -69,6 +90,14 @@ fn groot_warren_lambda_0_65_holds_kt_within_half_a_percent_at_dt_0_01() {
     let s = scene("fluid.toml", &["integrator.lambda=0.65", "run.steps=8000"]);
     let r = run(&s);
     report("λ = 0.65, Δt = 0.01", &r, None);
-    assert!(r.temperature_stderr < 1e-3, "run too short: kT stderr {}", r.temperature_stderr);
-    assert!((r.temperature_mean - 1.0).abs() < 0.005, "kT = {} is not within 0.5 % of 1", r.temperature_mean);
+    assert!(
+        r.temperature_stderr < 1e-3,
+        "run too short: kT stderr {}",
+        r.temperature_stderr
+    );
+    assert!(
+        (r.temperature_mean - 1.0).abs() < 0.005,
+        "kT = {} is not within 0.5 % of 1",
+        r.temperature_mean
+    );
 }

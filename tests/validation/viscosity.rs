@@ -7,7 +7,7 @@
 //!
 //! Reference: MODEL.md, "reverse-Poiseuille measurements of this fluid give about 0.86" (kinetic theory, Eq. 8 of
 //! the paper, gives 0.957, which neglects the conservative force's contribution and overestimates).
-//! Tolerance 3 % (the issue's); the run's statistical error, from five blocks, is ≈ 0.5 % and is checked.
+//! Tolerance 3 % (the issue's); the run's statistical error, from five blocks, is ≈ 0.8 % and is checked to be under 1 %.
 
 use plugflow_validation::{run_observed, scene};
 
@@ -58,7 +58,9 @@ fn reverse_poiseuille_viscosity_is_0_86() {
         let a = (n * squ - sq * su) / (n * sqq - sq * sq);
         rho * g / (2.0 * a)
     };
-    let per: Vec<f64> = (0..blocks as usize).map(|b| eta_of(&sums[b], &counts[b])).collect();
+    let per: Vec<f64> = (0..blocks as usize)
+        .map(|b| eta_of(&sums[b], &counts[b]))
+        .collect();
     let mut total_sum = [0.0; BINS];
     let mut total_count = [0u64; BINS];
     for b in 0..blocks as usize {
@@ -69,8 +71,16 @@ fn reverse_poiseuille_viscosity_is_0_86() {
     }
     let eta = eta_of(&total_sum, &total_count);
     let m = per.iter().sum::<f64>() / per.len() as f64;
-    let stderr = (per.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (per.len() * (per.len() - 1)) as f64).sqrt();
+    let stderr = (per.iter().map(|x| (x - m).powi(2)).sum::<f64>()
+        / (per.len() * (per.len() - 1)) as f64)
+        .sqrt();
     eprintln!("reverse Poiseuille: η = {eta:.4} ± {stderr:.4} (blocks {per:.4?})");
-    assert!(stderr < 0.01 * eta, "the run is too short: η stderr {stderr} is over 1 %");
-    assert!((eta - 0.86).abs() < 0.03 * 0.86, "η = {eta:.4} is not within 3 % of 0.86");
+    assert!(
+        stderr < 0.01 * eta,
+        "the run is too short: η stderr {stderr} is over 1 %"
+    );
+    assert!(
+        (eta - 0.86).abs() < 0.03 * 0.86,
+        "η = {eta:.4} is not within 3 % of 0.86"
+    );
 }

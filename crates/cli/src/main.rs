@@ -14,7 +14,11 @@ use clap::{Args, Parser, Subcommand};
 use plugflow_sim::{Engine, Scene};
 
 #[derive(Parser)]
-#[command(name = "plugflow", version, about = "Dense suspensions in walled channels, by dissipative particle dynamics")]
+#[command(
+    name = "plugflow",
+    version,
+    about = "Dense suspensions in walled channels, by dissipative particle dynamics"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -88,11 +92,20 @@ fn run(cli: Cli) -> Result<()> {
             print!("{}", describe(&scene));
             Ok(())
         }
-        Command::Simulate { scene, out, threads, quiet } => {
+        Command::Simulate {
+            scene,
+            out,
+            threads,
+            quiet,
+        } => {
             let scene = scene.load()?;
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let threads = threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             anyhow::ensure!(threads >= 1, "--threads must be at least 1");
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting threads")?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .context("starting threads")?;
             let mut dir = rundir::RunDir::create(&out, &scene)?;
             let summary = pool.install(|| -> Result<_> {
                 let mut engine = Engine::new(&scene)?;
@@ -128,7 +141,11 @@ fn describe(scene: &Scene) -> String {
     let mut s = format!(
         "{}: {}\nbox {} × {} × {} (volume {}), kT = {}, seed {}\n",
         scene.path.display(),
-        if scene.file.title.is_empty() { "(untitled)" } else { &scene.file.title },
+        if scene.file.title.is_empty() {
+            "(untitled)"
+        } else {
+            &scene.file.title
+        },
         l[0],
         l[1],
         l[2],
@@ -137,7 +154,10 @@ fn describe(scene: &Scene) -> String {
         scene.seed
     );
     for sp in &scene.species {
-        s += &format!("species {}: {} particles, mass {}, radius {}\n", sp.name, sp.count, sp.mass, sp.radius);
+        s += &format!(
+            "species {}: {} particles, mass {}, radius {}\n",
+            sp.name, sp.count, sp.mass, sp.radius
+        );
     }
     s += &format!(
         "{} steps of dt = {} ({:?}), neighbour skin {}, interaction range {}\n",

@@ -32,7 +32,15 @@ impl<'a> Reporter<'a> {
             bar
         });
         let now = Instant::now();
-        Self { dir, bar, log: !quiet && !terminal, started: now, last_log: now, next_fraction: 0.1, last_kt: f64::NAN }
+        Self {
+            dir,
+            bar,
+            log: !quiet && !terminal,
+            started: now,
+            last_log: now,
+            next_fraction: 0.1,
+            last_kt: f64::NAN,
+        }
     }
 
     pub fn finish(&mut self) {
@@ -48,7 +56,9 @@ impl Observer for Reporter<'_> {
         if let Some(bar) = &self.bar {
             bar.set_message(format!("kT {:.4} p {:.3}", s.kt, s.pressure));
         }
-        self.dir.append_thermo(s).map_err(|e| format!("writing thermo.csv: {e}"))
+        self.dir
+            .append_thermo(s)
+            .map_err(|e| format!("writing thermo.csv: {e}"))
     }
 
     fn progress(&mut self, done: u64, total: u64) {
@@ -56,7 +66,10 @@ impl Observer for Reporter<'_> {
             bar.set_position(done);
         } else if self.log {
             let fraction = done as f64 / total as f64;
-            if fraction >= self.next_fraction || self.last_log.elapsed() > Duration::from_secs(30) || done == total {
+            if fraction >= self.next_fraction
+                || self.last_log.elapsed() > Duration::from_secs(30)
+                || done == total
+            {
                 let elapsed = self.started.elapsed().as_secs_f64();
                 let rate = done as f64 / elapsed;
                 let eta = (total - done) as f64 / rate;

@@ -24,12 +24,19 @@ impl RunDir {
         let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut thermo = BufWriter::new(file);
         writeln!(thermo, "step,time,kT,pressure,px,py,pz")?;
-        Ok(Self { dir: dir.to_path_buf(), thermo })
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            thermo,
+        })
     }
 
     pub fn append_thermo(&mut self, s: &ThermoSample) -> std::io::Result<()> {
         let [px, py, pz] = s.momentum;
-        writeln!(self.thermo, "{},{},{},{},{:e},{:e},{:e}", s.step, s.time, s.kt, s.pressure, px, py, pz)?;
+        writeln!(
+            self.thermo,
+            "{},{},{},{},{:e},{:e},{:e}",
+            s.step, s.time, s.kt, s.pressure, px, py, pz
+        )?;
         // Rows are rare (every thermo_interval steps); flushing each keeps the series on disk if the run dies.
         self.thermo.flush()
     }
@@ -45,5 +52,6 @@ impl RunDir {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
     fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+    fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
 }

@@ -7,6 +7,7 @@ use crate::{AXES, GeometryError, Particles, SimBox};
 #[derive(Clone, Debug)]
 pub struct CellGrid {
     n: [usize; 3],
+    forward: Vec<[(usize, u8); 13]>,
     inv_size: [f64; 3],
     cell_start: Vec<u32>,
 }
@@ -43,12 +44,23 @@ impl CellGrid {
         for a in 0..3 {
             let cells = (l[a] / min_size).floor();
             if cells < 3.0 {
-                return Err(GeometryError::BoxTooSmall { axis: AXES[a], length: l[a], needed: 3.0 * min_size });
+                return Err(GeometryError::BoxTooSmall {
+                    axis: AXES[a],
+                    length: l[a],
+                    needed: 3.0 * min_size,
+                });
             }
             n[a] = cells as usize;
         }
         let inv_size = [0, 1, 2].map(|a| n[a] as f64 / l[a]);
-        Ok(Self { n, inv_size, cell_start: Vec::new() })
+        let mut grid = Self {
+            n,
+            forward: Vec::new(),
+            inv_size,
+            cell_start: Vec::new(),
+        };
+        grid.forward = (0..grid.len()).map(|c| grid.compute_forward(c)).collect();
+        Ok(grid)
     }
 
     pub fn dims(&self) -> [usize; 3] {
@@ -78,8 +90,9 @@ impl CellGrid {
     /// each cell's particles start in that order.
     pub fn bin(&mut self, p: &Particles) -> Vec<u32> {
         let ncell = self.len();
-        let cells: Vec<u32> =
-            (0..p.len()).map(|i| self.cell_of(p.pos[0][i], p.pos[1][i], p.pos[2][i]) as u32).collect();
+        let cells: Vec<u32> = (0..p.len())
+            .map(|i| self.cell_of(p.pos[0][i], p.pos[1][i], p.pos[2][i]) as u32)
+            .collect();
         let mut start = vec![0u32; ncell + 1];
         for &c in &cells {
             start[c as usize + 1] += 1;
@@ -106,7 +119,12 @@ impl CellGrid {
 
     /// The cell's 13 forward neighbours, with periodic wrap-around, each with the image code of the shift that
     /// brings a particle of the neighbour cell next to this one (see `NeighborList::shift`).
-    pub fn forward_neighbors(&self, cell: usize) -> [(usize, u8); 13] {
+    #[inline]
+    pub fn forward_neighbors(&self, cell: usize) -> &[(usize, u8); 13] {
+        &self.forward[cell]
+    }
+
+    fn compute_forward(&self, cell: usize) -> [(usize, u8); 13] {
         let [nx, ny, nz] = self.n.map(|v| v as i32);
         let iz = cell as i32 % nz;
         let iy = (cell as i32 / nz) % ny;
@@ -126,7 +144,10 @@ impl CellGrid {
             let (jx, sx) = image(ix + dx, nx);
             let (jy, sy) = image(iy + dy, ny);
             let (jz, sz) = image(iz + dz, nz);
-            (((jx * ny + jy) * nz + jz) as usize, ((sx + 1) * 9 + (sy + 1) * 3 + (sz + 1)) as u8)
+            (
+                ((jx * ny + jy) * nz + jz) as usize,
+                ((sx + 1) * 9 + (sy + 1) * 3 + (sz + 1)) as u8,
+            )
         })
     }
 }
@@ -161,6 +182,9 @@ mod tests {
     #[test]
     fn too_small_box_is_an_error() {
         let b = SimBox::new([12.0, 3.5, 12.0]).unwrap();
-        assert!(matches!(CellGrid::new(&b, 1.3), Err(GeometryError::BoxTooSmall { axis: 'y', .. })));
+        assert!(matches!(
+            CellGrid::new(&b, 1.3),
+            Err(GeometryError::BoxTooSmall { axis: 'y', .. })
+        ));
     }
 }

@@ -33,7 +33,11 @@ pub enum GeometryError {
         "box length along {axis} ({length}) is shorter than 3 × (cutoff + skin) = {needed}: the cell list needs at \
          least three cells per axis; enlarge the box or reduce the cutoff or skin"
     )]
-    BoxTooSmall { axis: char, length: f64, needed: f64 },
+    BoxTooSmall {
+        axis: char,
+        length: f64,
+        needed: f64,
+    },
     #[error("neighbour cutoff must be positive and finite, got {0}")]
     BadCutoff(f64),
     #[error("neighbour skin must be non-negative and finite, got {0}")]

@@ -27,6 +27,7 @@ pub struct NeighborList {
     start: Vec<u32>,
     neighbors: Vec<u32>,
     shift_code: Vec<u8>,
+    slot_row: Vec<u32>,
     shifts: [[f64; 3]; 27],
     incoming_start: Vec<u32>,
     incoming: Vec<u32>,
@@ -49,6 +50,7 @@ impl NeighborList {
             start: vec![0],
             neighbors: Vec::new(),
             shift_code: Vec::new(),
+            slot_row: Vec::new(),
             shifts: shift_table(simbox),
             incoming_start: vec![0],
             incoming: Vec::new(),
@@ -96,9 +98,19 @@ impl NeighborList {
         (&self.start, &self.neighbors)
     }
 
+    /// For each pair slot, its row (the `i` of the pair), so kernels can walk the slots as one flat loop.
+    pub fn slot_rows(&self) -> &[u32] {
+        &self.slot_row
+    }
+
     /// The periodic image code of each pair slot; see [`NeighborList::shift`].
     pub fn shift_codes(&self) -> &[u8] {
         &self.shift_code
+    }
+
+    /// The shift of every image code, indexed by code.
+    pub fn shift_table(&self) -> &[[f64; 3]; 27] {
+        &self.shifts
     }
 
     /// The vector to add to x_i − x_j for a pair slot with image code `code`.
@@ -153,35 +165,56 @@ impl NeighborList {
             }
         }
         let [x, y, z] = &p.pos;
-        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>)> = (0..n)
+        #[allow(clippy::type_complexity)]
+        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n)
             .collect::<Vec<_>>()
             .par_chunks(BUILD_CHUNK)
             .map(|chunk| {
                 let mut counts = Vec::with_capacity(chunk.len());
                 let mut nbrs = Vec::with_capacity(chunk.len() * 16);
                 let mut codes = Vec::with_capacity(chunk.len() * 16);
+                let mut rows_of = Vec::with_capacity(chunk.len() * 16);
                 for &i in chunk {
                     let before = nbrs.len();
                     let c = cell_of[i] as usize;
                     let (xi, yi, zi) = (x[i], y[i], z[i]);
-                    let mut visit = |range: std::ops::Range<usize>, code: u8| {
+                    // Branch-free compaction: every candidate is written, and the cursor advances only for those
+                    // within reach. About a quarter are, so a branch here would be mispredicted constantly.
+                    let own = i + 1..grid.members(c).end;
+                    let around = grid.forward_neighbors(c);
+                    let candidates = own.len()
+                        + around
+                            .iter()
+                            .map(|&(nc, _)| grid.members(nc).len())
+                            .sum::<usize>();
+                    nbrs.resize(before + candidates, 0);
+                    codes.resize(before + candidates, 0);
+                    let (out, out_codes) = (&mut nbrs[before..], &mut codes[before..]);
+                    let mut found = 0;
+                    for (range, code) in std::iter::once((own, CENTRE))
+                        .chain(around.iter().map(|&(nc, code)| (grid.members(nc), code)))
+                    {
                         let s = shifts[code as usize];
                         let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
-                        for j in range {
-                            let (dx, dy, dz) = (xs - x[j], ys - y[j], zs - z[j]);
-                            if dx * dx + dy * dy + dz * dz < reach2 {
-                                nbrs.push(j as u32);
-                                codes.push(code);
+                        let first = range.start;
+                        let (xr, yr, zr) = (&x[range.clone()], &y[range.clone()], &z[range]);
+                        for (t, ((xj, yj), zj)) in xr.iter().zip(yr).zip(zr).enumerate() {
+                            let (dx, dy, dz) = (xs - xj, ys - yj, zs - zj);
+                            // SAFETY: `found` counts accepted candidates among those visited, so it stays below
+                            // `candidates`, the length of both output slices.
+                            unsafe {
+                                *out.get_unchecked_mut(found) = (first + t) as u32;
+                                *out_codes.get_unchecked_mut(found) = code;
                             }
+                            found += (dx * dx + dy * dy + dz * dz < reach2) as usize;
                         }
-                    };
-                    visit(i + 1..grid.members(c).end, CENTRE);
-                    for (nc, code) in grid.forward_neighbors(c) {
-                        visit(grid.members(nc), code);
                     }
+                    nbrs.truncate(before + found);
+                    codes.truncate(before + found);
                     counts.push((nbrs.len() - before) as u32);
+                    rows_of.resize(nbrs.len(), i as u32);
                 }
-                (counts, nbrs, codes)
+                (counts, nbrs, codes, rows_of)
             })
             .collect();
         self.start.clear();
@@ -189,14 +222,16 @@ impl NeighborList {
         self.start.push(0);
         self.neighbors.clear();
         self.shift_code.clear();
+        self.slot_row.clear();
         let mut total = 0u32;
-        for (counts, nbrs, codes) in &rows {
+        for (counts, nbrs, codes, rows_of) in &rows {
             for &c in counts {
                 total += c;
                 self.start.push(total);
             }
             self.neighbors.extend_from_slice(nbrs);
             self.shift_code.extend_from_slice(codes);
+            self.slot_row.extend_from_slice(rows_of);
         }
         self.transpose(n);
         for a in 0..3 {

@@ -17,7 +17,10 @@ impl SimBox {
                 return Err(GeometryError::BadLength { axis: *axis, value });
             }
         }
-        Ok(Self { lengths, half: lengths.map(|l| 0.5 * l) })
+        Ok(Self {
+            lengths,
+            half: lengths.map(|l| 0.5 * l),
+        })
     }
 
     pub fn lengths(&self) -> [f64; 3] {
@@ -87,7 +90,10 @@ mod tests {
 
     #[test]
     fn rejects_bad_lengths() {
-        assert!(matches!(SimBox::new([1.0, 0.0, 1.0]), Err(GeometryError::BadLength { axis: 'y', .. })));
+        assert!(matches!(
+            SimBox::new([1.0, 0.0, 1.0]),
+            Err(GeometryError::BadLength { axis: 'y', .. })
+        ));
         assert!(SimBox::new([f64::NAN, 1.0, 1.0]).is_err());
     }
 }

@@ -23,7 +23,9 @@ fn brute_force(simbox: &SimBox, p: &Particles, reach: f64) -> BTreeSet<(u32, u32
     let mut out = BTreeSet::new();
     for i in 0..p.len() {
         for j in i + 1..p.len() {
-            let d2: f64 = (0..3).map(|a| simbox.minimum_image(p.pos[a][i] - p.pos[a][j], a).powi(2)).sum();
+            let d2: f64 = (0..3)
+                .map(|a| simbox.minimum_image(p.pos[a][i] - p.pos[a][j], a).powi(2))
+                .sum();
             if d2 < reach * reach {
                 out.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
             }
@@ -46,9 +48,11 @@ fn listed(list: &NeighborList, p: &Particles) -> BTreeSet<(u32, u32)> {
 
 #[test]
 fn half_list_matches_brute_force_across_periodic_images() {
-    for (lengths, cutoff, skin, n, seed) in
-        [([8.0, 9.0, 10.0], 1.0, 0.3, 2000, 1), ([3.9, 12.0, 4.0], 1.0, 0.3, 600, 2), ([7.0, 7.0, 7.0], 2.25, 0.0, 900, 3)]
-    {
+    for (lengths, cutoff, skin, n, seed) in [
+        ([8.0, 9.0, 10.0], 1.0, 0.3, 2000, 1),
+        ([3.9, 12.0, 4.0], 1.0, 0.3, 600, 2),
+        ([7.0, 7.0, 7.0], 2.25, 0.0, 900, 3),
+    ] {
         let simbox = SimBox::new(lengths).unwrap();
         let mut p = random_particles(&simbox, n, seed);
         let mut list = NeighborList::new(&simbox, cutoff, skin).unwrap();
@@ -131,7 +135,10 @@ fn incoming_index_is_the_transpose_of_the_rows() {
     let mut seen = 0;
     for j in 0..p.len() {
         let inc = list.incoming(j);
-        assert!(inc.windows(2).all(|w| w[0] < w[1]), "incoming slots are in increasing order");
+        assert!(
+            inc.windows(2).all(|w| w[0] < w[1]),
+            "incoming slots are in increasing order"
+        );
         for &k in inc {
             let (start, nbrs) = list.raw_rows();
             assert_eq!(nbrs[k as usize] as usize, j);

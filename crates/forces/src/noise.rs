@@ -27,23 +27,39 @@ fn mix64(mut z: u64) -> u64 {
 
 impl PairNoise {
     pub fn for_step(seed: u64, step: u64) -> Self {
-        Self { key: mix64(mix64(seed ^ GOLDEN).wrapping_add(step.wrapping_mul(GOLDEN) ^ 0x5851_f42d_4c95_7f2d)) }
+        Self {
+            key: mix64(
+                mix64(seed ^ GOLDEN)
+                    .wrapping_add(step.wrapping_mul(GOLDEN) ^ 0x5851_f42d_4c95_7f2d),
+            ),
+        }
     }
 
-    /// 64 random bits for the unordered pair {a, b}.
+    /// The counter of the unordered pair {a, b}: (max id, min id) packed into 64 bits.
     #[inline(always)]
-    pub fn bits(&self, a: u32, b: u32) -> u64 {
+    pub fn counter(a: u32, b: u32) -> u64 {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let counter = ((hi as u64) << 32) | lo as u64;
+        ((hi as u64) << 32) | lo as u64
+    }
+
+    /// 64 random bits for the pair with `counter`.
+    #[inline(always)]
+    pub fn bits_of(&self, counter: u64) -> u64 {
         mix64(mix64(counter ^ self.key).wrapping_add(self.key))
     }
 
-    /// θ for the unordered pair {a, b}: uniform on [−√3, √3), zero mean, unit variance.
+    /// θ for the pair with `counter`: uniform on [−√3, √3), zero mean, unit variance.
+    #[inline(always)]
+    pub fn theta_of(&self, counter: u64) -> f64 {
+        const SQRT3: f64 = 1.732_050_807_568_877_2;
+        const SCALE: f64 = 2.0 * SQRT3 / (1u64 << 53) as f64;
+        (self.bits_of(counter) >> 11) as f64 * SCALE - SQRT3
+    }
+
+    /// θ for the unordered pair {a, b}.
     #[inline(always)]
     pub fn theta(&self, a: u32, b: u32) -> f64 {
-        const SCALE: f64 = 2.0 * 1.732_050_807_568_877_2 / (1u64 << 53) as f64;
-        const SQRT3: f64 = 1.732_050_807_568_877_2;
-        (self.bits(a, b) >> 11) as f64 * SCALE - SQRT3
+        self.theta_of(Self::counter(a, b))
     }
 }
 
@@ -92,7 +108,15 @@ mod tests {
         assert!((s2 / n - 1.0).abs() < 5e-3, "variance {}", s2 / n);
         // Fourth moment of a unit-variance uniform is 9/5.
         assert!((s4 / n - 1.8).abs() < 1e-2, "fourth moment {}", s4 / n);
-        assert!((lag_pair / n).abs() < 5e-3, "correlation of consecutive pairs {}", lag_pair / n);
-        assert!((lag_step / n).abs() < 5e-3, "correlation of consecutive steps {}", lag_step / n);
+        assert!(
+            (lag_pair / n).abs() < 5e-3,
+            "correlation of consecutive pairs {}",
+            lag_pair / n
+        );
+        assert!(
+            (lag_step / n).abs() < 5e-3,
+            "correlation of consecutive steps {}",
+            lag_step / n
+        );
     }
 }

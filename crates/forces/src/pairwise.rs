@@ -1,17 +1,19 @@
 use plugflow_core::{NeighborList, Particles};
 use rayon::prelude::*;
 
-use crate::{PairNoise, PairTable};
+use crate::{PairEntry, PairNoise, PairTable};
 
-/// Rows per parallel task. Fixed, so that the work split (and hence nothing at all) depends on the thread count.
-const CHUNK: usize = 256;
+/// Pair slots per parallel task of the force pass, and particles per task of the gather. Both are fixed, so the
+/// work split, and hence nothing at all, depends on the thread count.
+const SLOT_CHUNK: usize = 4096;
+const ROW_CHUNK: usize = 512;
 
-/// The pair-force kernel and its scratch space: one force per pair slot of the neighbour list, and the virial
-/// Σ r_ij·F_ij of each row.
+/// The pair-force kernel and its scratch space: for every pair slot of the neighbour list, the force on i from j
+/// (as three component arrays) and the pair's virial r_ij·F_ij.
 #[derive(Clone, Debug, Default)]
 pub struct PairForces {
-    slots: Vec<[f64; 3]>,
-    row_virial: Vec<f64>,
+    force: [Vec<f64>; 3],
+    virial: Vec<f64>,
 }
 
 impl PairForces {
@@ -19,18 +21,25 @@ impl PairForces {
         Self::default()
     }
 
-    /// The force on i from j stored at each pair slot of the last [`PairForces::compute`].
-    pub fn slots(&self) -> &[[f64; 3]] {
-        &self.slots
+    /// The force on i from j at pair slot `k`, from the last [`PairForces::compute`].
+    pub fn slot_force(&self, k: usize) -> [f64; 3] {
+        [self.force[0][k], self.force[1][k], self.force[2][k]]
     }
 
-    /// Σ over pairs of r_ij·F_ij (trace of the configurational virial), summed in particle order.
+    /// Σ over pairs of r_ij·F_ij (trace of the configurational virial), summed in slot order.
     pub fn virial(&self) -> f64 {
-        self.row_virial.iter().sum()
+        self.virial.iter().sum()
     }
 
     /// Computes every pair force once. `vel` holds the velocities the dissipative force sees (the integrator's
     /// prediction), `noise` the step's random numbers and `inv_sqrt_dt` = Δt^(−1/2).
+    ///
+    /// Each chunk of pair slots takes two passes. The first gathers each pair's geometry (separation, r², r·v_ij,
+    /// noise counter, pair type) from the particle arrays into contiguous scratch arrays; it is the only pass with
+    /// indirect loads. The second evaluates the interaction on those arrays with no indirection and no
+    /// data-dependent branch (a slot beyond the pair's range is computed like any other and its force selected to
+    /// zero), a loop the compiler vectorises. Every slot's result depends only on its own pair, so any split of the
+    /// work gives the same bits.
     pub fn compute(
         &mut self,
         table: &PairTable,
@@ -40,88 +49,216 @@ impl PairForces {
         noise: PairNoise,
         inv_sqrt_dt: f64,
     ) {
-        let n = p.len();
-        let (start, nbrs) = list.raw_rows();
-        self.slots.resize(nbrs.len(), [0.0; 3]);
-        self.row_virial.resize(n, 0.0);
-        // Split the slot buffer at chunk boundaries so each task owns its rows' slots outright.
-        let mut tasks = Vec::with_capacity(n.div_ceil(CHUNK));
-        let mut rest: &mut [[f64; 3]] = &mut self.slots;
-        let mut offset = 0usize;
-        for (c, virial) in self.row_virial.chunks_mut(CHUNK).enumerate() {
-            let rows = c * CHUNK..(c * CHUNK + virial.len());
-            let end = start[rows.end] as usize;
-            let (mine, tail) = rest.split_at_mut(end - offset);
-            tasks.push((rows, mine, virial));
-            rest = tail;
-            offset = end;
+        match table.single_entry() {
+            // One species, so one possible pair (the fluid-only scenes): the parameters are loop constants.
+            Some(entry) => self.compute_with(table, list, p, vel, noise, inv_sqrt_dt, |_| entry),
+            None => self.compute_with(table, list, p, vel, noise, inv_sqrt_dt, |t| {
+                table.entry_of_type(t)
+            }),
         }
-        let [x, y, z] = &p.pos;
-        let [vx, vy, vz] = vel;
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn compute_with(
+        &mut self,
+        table: &PairTable,
+        list: &NeighborList,
+        p: &Particles,
+        vel: &[Vec<f64>; 3],
+        noise: PairNoise,
+        inv_sqrt_dt: f64,
+        params: impl Fn(u32) -> PairEntry + Sync,
+    ) {
+        let slots = list.pairs();
+        for a in 0..3 {
+            self.force[a].resize(slots, 0.0);
+        }
+        self.virial.resize(slots, 0.0);
+        let (_, nbrs) = list.raw_rows();
+        let rows = list.slot_rows();
         let codes = list.shift_codes();
-        tasks.into_par_iter().for_each(|(rows, slots, virial)| {
-            let base = start[rows.start] as usize;
-            for (i, w) in rows.zip(virial.iter_mut()) {
-                let (xi, yi, zi) = (x[i], y[i], z[i]);
-                let (vxi, vyi, vzi) = (vx[i], vy[i], vz[i]);
-                let (si, idi) = (p.species[i], p.id[i]);
-                let mut acc = 0.0;
-                for k in start[i] as usize..start[i + 1] as usize {
-                    let j = nbrs[k] as usize;
-                    let slot = &mut slots[k - base];
-                    *slot = [0.0; 3];
-                    let Some(e) = table.get(si, p.species[j]) else { continue };
-                    let shift = list.shift(codes[k]);
-                    let dx = xi - x[j] + shift[0];
-                    let dy = yi - y[j] + shift[1];
-                    let dz = zi - z[j] + shift[2];
-                    let r2 = dx * dx + dy * dy + dz * dz;
-                    // r = 0 has no direction; two points never coincide in a physical run.
-                    if r2 >= e.range2 || r2 == 0.0 {
-                        continue;
-                    }
-                    let r = r2.sqrt();
-                    let inv_r = 1.0 / r;
-                    let rdv = (dx * (vxi - vx[j]) + dy * (vyi - vy[j]) + dz * (vzi - vz[j])) * inv_r;
-                    let theta = noise.theta(idi, p.id[j]) * inv_sqrt_dt;
-                    let f = e.dpd.evaluate(r - e.offset, rdv, theta) * inv_r;
-                    *slot = [f * dx, f * dy, f * dz];
-                    acc += f * r2;
-                }
-                *w = acc;
-            }
-        });
+        let [fx, fy, fz] = &mut self.force;
+        fx.par_chunks_mut(SLOT_CHUNK)
+            .zip(fy.par_chunks_mut(SLOT_CHUNK))
+            .zip(fz.par_chunks_mut(SLOT_CHUNK))
+            .zip(self.virial.par_chunks_mut(SLOT_CHUNK))
+            .enumerate()
+            .for_each(|(c, (((fx, fy), fz), w))| {
+                let range = c * SLOT_CHUNK..c * SLOT_CHUNK + fx.len();
+                SCRATCH.with_borrow_mut(|g| {
+                    g.gather(
+                        table,
+                        list,
+                        p,
+                        vel,
+                        &rows[range.clone()],
+                        &nbrs[range.clone()],
+                        &codes[range],
+                    );
+                    evaluate(g, noise, inv_sqrt_dt, &params, fx, fy, fz, w);
+                });
+            });
     }
 
     /// Sums each particle's pair forces into `force` (overwriting it): the slots of its own row, minus the slots
     /// where it is the neighbour, in list order.
     pub fn gather(&self, list: &NeighborList, force: &mut [Vec<f64>; 3]) {
         let [fx, fy, fz] = force;
-        let slots = &self.slots;
-        fx.par_chunks_mut(CHUNK)
-            .zip(fy.par_chunks_mut(CHUNK))
-            .zip(fz.par_chunks_mut(CHUNK))
+        let [sx, sy, sz] = &self.force;
+        let slots = sx.len();
+        assert!(sy.len() == slots && sz.len() == slots);
+        fx.par_chunks_mut(ROW_CHUNK)
+            .zip(fy.par_chunks_mut(ROW_CHUNK))
+            .zip(fz.par_chunks_mut(ROW_CHUNK))
             .enumerate()
             .for_each(|(c, ((fx, fy), fz))| {
                 for local in 0..fx.len() {
-                    let i = c * CHUNK + local;
+                    let i = c * ROW_CHUNK + local;
                     let mut f = [0.0; 3];
-                    for k in list.row_range(i) {
-                        let s = slots[k];
-                        f[0] += s[0];
-                        f[1] += s[1];
-                        f[2] += s[2];
+                    let r = list.row_range(i);
+                    for ((x, y), z) in sx[r.clone()].iter().zip(&sy[r.clone()]).zip(&sz[r]) {
+                        f[0] += x;
+                        f[1] += y;
+                        f[2] += z;
                     }
                     for &k in list.incoming(i) {
-                        let s = slots[k as usize];
-                        f[0] -= s[0];
-                        f[1] -= s[1];
-                        f[2] -= s[2];
+                        let k = k as usize;
+                        assert!(k < slots);
+                        // SAFETY: k < slots, the length of all three slot arrays (checked above).
+                        unsafe {
+                            f[0] -= sx.get_unchecked(k);
+                            f[1] -= sy.get_unchecked(k);
+                            f[2] -= sz.get_unchecked(k);
+                        }
                     }
                     fx[local] = f[0];
                     fy[local] = f[1];
                     fz[local] = f[2];
                 }
             });
+    }
+}
+
+thread_local! {
+    /// Each worker thread's geometry scratch, reused across chunks and steps.
+    static SCRATCH: std::cell::RefCell<Geometry> = std::cell::RefCell::default();
+}
+
+/// The geometry of one chunk of pair slots, in contiguous arrays.
+#[derive(Default)]
+struct Geometry {
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+    r2: Vec<f64>,
+    /// (r_i − r_j)·(v_i − v_j)
+    dot: Vec<f64>,
+    counter: Vec<u64>,
+    pair_type: Vec<u32>,
+}
+
+impl Geometry {
+    /// First pass: the indirect loads.
+    #[allow(clippy::too_many_arguments)]
+    fn gather(
+        &mut self,
+        table: &PairTable,
+        list: &NeighborList,
+        p: &Particles,
+        vel: &[Vec<f64>; 3],
+        rows: &[u32],
+        nbrs: &[u32],
+        codes: &[u8],
+    ) {
+        let m = rows.len();
+        for v in [
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.dz,
+            &mut self.r2,
+            &mut self.dot,
+        ] {
+            v.resize(m, 0.0);
+        }
+        self.counter.resize(m, 0);
+        self.pair_type.resize(m, 0);
+        let shifts = list.shift_table();
+        let [x, y, z] = &p.pos;
+        let [vx, vy, vz] = vel;
+        let (id, species) = (&p.id, &p.species);
+        let n = p.len();
+        assert!(
+            [x, y, z, vx, vy, vz].iter().all(|v| v.len() == n)
+                && id.len() == n
+                && species.len() == n
+        );
+        let (nbrs, codes) = (&nbrs[..m], &codes[..m]);
+        let (dxs, dys, dzs) = (&mut self.dx[..m], &mut self.dy[..m], &mut self.dz[..m]);
+        let (r2s, dots) = (&mut self.r2[..m], &mut self.dot[..m]);
+        let (counters, types) = (&mut self.counter[..m], &mut self.pair_type[..m]);
+        for k in 0..m {
+            let (i, j) = (rows[k] as usize, nbrs[k] as usize);
+            assert!(i < n && j < n);
+            // SAFETY: i, j < n, the length of every per-particle array (asserted above); the neighbour list
+            // builds codes below 27, the length of the shift table. Without the per-load checks this pass,
+            // which is memory-bound, takes about half the instructions.
+            let g = |v: &Vec<f64>, i: usize| unsafe { *v.get_unchecked(i) };
+            let s = unsafe { shifts.get_unchecked(codes[k] as usize) };
+            let dx = g(x, i) - g(x, j) + s[0];
+            let dy = g(y, i) - g(y, j) + s[1];
+            let dz = g(z, i) - g(z, j) + s[2];
+            dxs[k] = dx;
+            dys[k] = dy;
+            dzs[k] = dz;
+            r2s[k] = dx * dx + dy * dy + dz * dz;
+            dots[k] = dx * (g(vx, i) - g(vx, j))
+                + dy * (g(vy, i) - g(vy, j))
+                + dz * (g(vz, i) - g(vz, j));
+            let (idi, idj, si, sj) = unsafe {
+                (
+                    *id.get_unchecked(i),
+                    *id.get_unchecked(j),
+                    *species.get_unchecked(i),
+                    *species.get_unchecked(j),
+                )
+            };
+            counters[k] = PairNoise::counter(idi, idj);
+            types[k] = table.pair_type(si, sj);
+        }
+    }
+}
+
+/// Second pass: the interaction on contiguous arrays, branch-free.
+// Kept out of line: inlined into the thread-local closure, LLVM no longer vectorises the loop.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn evaluate(
+    g: &Geometry,
+    noise: PairNoise,
+    inv_sqrt_dt: f64,
+    params: &impl Fn(u32) -> PairEntry,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    fz: &mut [f64],
+    w: &mut [f64],
+) {
+    let m = fx.len();
+    let (fy, fz, w) = (&mut fy[..m], &mut fz[..m], &mut w[..m]);
+    let (dx, dy, dz, r2s, dots) = (&g.dx[..m], &g.dy[..m], &g.dz[..m], &g.r2[..m], &g.dot[..m]);
+    let (counters, types) = (&g.counter[..m], &g.pair_type[..m]);
+    for k in 0..m {
+        let e = params(types[k]);
+        let r2 = r2s[k];
+        // r = 0 has no direction; two points never coincide in a physical run.
+        let inside = r2 < e.range2 && r2 > 0.0;
+        let r = r2.sqrt();
+        let inv_r = 1.0 / r;
+        let theta = noise.theta_of(counters[k]) * inv_sqrt_dt;
+        let f = e.dpd.evaluate(r - e.offset, dots[k] * inv_r, theta) * inv_r;
+        let f = if inside { f } else { 0.0 };
+        fx[k] = f * dx[k];
+        fy[k] = f * dy[k];
+        fz[k] = f * dz[k];
+        w[k] = f * r2;
     }
 }

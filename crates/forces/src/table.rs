@@ -10,6 +10,19 @@ pub struct PairEntry {
     pub range2: f64,
 }
 
+/// What undeclared species pairs get: no force, and a range no distance is below.
+const INERT: PairEntry = PairEntry {
+    dpd: Dpd {
+        a: 0.0,
+        gamma: 0.0,
+        sigma: 0.0,
+        cutoff: 1.0,
+        inv_cutoff: 1.0,
+    },
+    offset: 0.0,
+    range2: -1.0,
+};
+
 /// The species-pair table: entry (a, b) is `None` where the scene declares no interaction between a and b, and
 /// such pairs are skipped after one lookup. The table is symmetric by construction.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,7 +33,10 @@ pub struct PairTable {
 
 impl PairTable {
     pub fn new(species: usize) -> Self {
-        Self { species, entries: vec![None; species * species] }
+        Self {
+            species,
+            entries: vec![None; species * species],
+        }
     }
 
     pub fn species(&self) -> usize {
@@ -29,7 +45,11 @@ impl PairTable {
 
     /// Declares `dpd` between species `a` and `b` (both orders), whose radii sum to `offset`.
     pub fn set_dpd(&mut self, a: usize, b: usize, dpd: Dpd, offset: f64) {
-        let entry = PairEntry { dpd, offset, range2: (offset + dpd.cutoff).powi(2) };
+        let entry = PairEntry {
+            dpd,
+            offset,
+            range2: (offset + dpd.cutoff).powi(2),
+        };
         self.entries[a * self.species + b] = Some(entry);
         self.entries[b * self.species + a] = Some(entry);
     }
@@ -39,8 +59,40 @@ impl PairTable {
         self.entries[a as usize * self.species + b as usize].as_ref()
     }
 
+    /// The pair type of species `a` and `b`: an index for [`PairTable::entry_of_type`].
+    #[inline(always)]
+    pub fn pair_type(&self, a: u16, b: u16) -> u32 {
+        a as u32 * self.species as u32 + b as u32
+    }
+
+    /// The entry of a pair type, inert where none is declared.
+    #[inline(always)]
+    pub fn entry_of_type(&self, t: u32) -> PairEntry {
+        self.entries[t as usize].unwrap_or(INERT)
+    }
+
+    /// The entry for species `a` and `b`, or an inert one (zero force, never in range) where none is declared,
+    /// so that kernels need no branch on the lookup.
+    #[inline(always)]
+    pub fn entry_or_inert(&self, a: u16, b: u16) -> PairEntry {
+        self.get(a, b).copied().unwrap_or(INERT)
+    }
+
+    /// The entry when the table has a single species (so exactly one possible pair), for the kernels' fast path.
+    pub fn single_entry(&self) -> Option<PairEntry> {
+        if self.species == 1 {
+            self.entries[0]
+        } else {
+            None
+        }
+    }
+
     /// The largest centre-to-centre range of any declared interaction: the neighbour list's cutoff.
     pub fn max_range(&self) -> f64 {
-        self.entries.iter().flatten().map(|e| e.range2.sqrt()).fold(0.0, f64::max)
+        self.entries
+            .iter()
+            .flatten()
+            .map(|e| e.range2.sqrt())
+            .fold(0.0, f64::max)
     }
 }

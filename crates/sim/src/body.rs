@@ -12,13 +12,23 @@ pub enum BodyForce {
     /// Reverse Poiseuille flow (Backer, Lowe, Hoefsloot & Iedema, J. Chem. Phys. 122, 154503 (2005)):
     /// +g x̂ below y = half_height and −g x̂ above, which sets up two opposite Poiseuille flows in a fully
     /// periodic box and measures the viscosity with no walls.
-    ReversePoiseuille { g: f64, half_height: f64, height: f64, on: Vec<bool> },
+    ReversePoiseuille {
+        g: f64,
+        half_height: f64,
+        height: f64,
+        on: Vec<bool>,
+    },
 }
 
 impl BodyForce {
     /// Adds the body force to the particles' forces.
     pub fn apply(&self, p: &mut Particles) {
-        let Particles { species, pos, force, .. } = p;
+        let Particles {
+            species,
+            pos,
+            force,
+            ..
+        } = p;
         match self {
             BodyForce::None => {}
             BodyForce::Constant { force: f, on } => {
@@ -30,7 +40,12 @@ impl BodyForce {
                     }
                 }
             }
-            BodyForce::ReversePoiseuille { g, half_height, height, on } => {
+            BodyForce::ReversePoiseuille {
+                g,
+                half_height,
+                height,
+                on,
+            } => {
                 for i in 0..species.len() {
                     if on[species[i] as usize] {
                         // Positions may stray up to skin/2 past a face between list builds.

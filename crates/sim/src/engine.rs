@@ -31,7 +31,34 @@ pub struct Engine {
     dt: f64,
     seed: u64,
     step: u64,
-    virial: f64,
+    timers: PhaseTimers,
+}
+
+/// Seconds of wall time per phase of the step, for performance work (`summary.json` → `phase_seconds`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PhaseTimers {
+    /// Drift, rebuild test, prediction and kick.
+    pub integrate: f64,
+    pub neighbor: f64,
+    pub pair_forces: f64,
+    pub gather: f64,
+    pub body_force: f64,
+}
+
+/// A stopwatch whose `lap` returns the seconds since the previous lap.
+struct Lap(std::time::Instant);
+
+impl Lap {
+    fn start() -> Self {
+        Self(std::time::Instant::now())
+    }
+
+    fn lap(&mut self) -> f64 {
+        let now = std::time::Instant::now();
+        let dt = (now - self.0).as_secs_f64();
+        self.0 = now;
+        dt
+    }
 }
 
 impl Engine {
@@ -42,9 +69,14 @@ impl Engine {
     }
 
     /// An engine for the scene starting from `particles` at step `step`.
-    pub fn with_particles(scene: &Scene, particles: Particles, step: u64) -> Result<Self, SimError> {
+    pub fn with_particles(
+        scene: &Scene,
+        particles: Particles,
+        step: u64,
+    ) -> Result<Self, SimError> {
         let geometry = |e| SimError::Geometry(e, scene.path.clone());
-        let list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin).map_err(geometry)?;
+        let list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin)
+            .map_err(geometry)?;
         let Integrator::GrootWarren { lambda } = scene.integrator;
         let mut engine = Self {
             simbox: scene.simbox,
@@ -59,13 +91,14 @@ impl Engine {
             dt: scene.dt,
             seed: scene.seed,
             step,
-            virial: 0.0,
+            timers: PhaseTimers::default(),
             particles,
         };
         engine.list.build(&engine.simbox, &mut engine.particles);
         // Forces at the start use the current velocities as the prediction.
         engine.predicted = engine.particles.vel.clone();
-        engine.compute_forces();
+        engine.compute_forces(&mut Lap::start());
+        engine.timers = PhaseTimers::default();
         Ok(engine)
     }
 
@@ -92,14 +125,25 @@ impl Engine {
     /// Advances one time step.
     pub fn step(&mut self) {
         let dt = self.dt;
+        let mut clock = Lap::start();
         self.drift(dt);
-        if self.list.needs_rebuild(&self.particles) {
+        let rebuild = self.list.needs_rebuild(&self.particles);
+        self.timers.integrate += clock.lap();
+        if rebuild {
             self.list.build(&self.simbox, &mut self.particles);
+            self.timers.neighbor += clock.lap();
         }
         self.predict(dt);
         self.step += 1;
-        self.compute_forces();
+        self.timers.integrate += clock.lap();
+        self.compute_forces(&mut clock);
         self.kick(dt);
+        self.timers.integrate += clock.lap();
+    }
+
+    /// Wall time spent in each phase of the steps so far.
+    pub fn timers(&self) -> PhaseTimers {
+        self.timers
     }
 
     /// r += Δt·v + ½Δt²·a and the first half kick v += ½Δt·a.
@@ -108,17 +152,19 @@ impl Engine {
         let p = &mut self.particles;
         let species = &p.species;
         for a in 0..3 {
-            p.pos[a].par_chunks_mut(CHUNK).zip(p.vel[a].par_chunks_mut(CHUNK)).zip(p.force[a].par_chunks(CHUNK)).zip(
-                species.par_chunks(CHUNK),
-            )
-            .for_each(|(((x, v), f), s)| {
-                for k in 0..x.len() {
-                    let h = 0.5 * dt * f[k] * inv_mass[s[k] as usize];
-                    // No wrap here: the neighbour list wraps positions when it is rebuilt (see NeighborList).
-                    x[k] += dt * (v[k] + h);
-                    v[k] += h;
-                }
-            });
+            p.pos[a]
+                .par_chunks_mut(CHUNK)
+                .zip(p.vel[a].par_chunks_mut(CHUNK))
+                .zip(p.force[a].par_chunks(CHUNK))
+                .zip(species.par_chunks(CHUNK))
+                .for_each(|(((x, v), f), s)| {
+                    for k in 0..x.len() {
+                        let h = 0.5 * dt * f[k] * inv_mass[s[k] as usize];
+                        // No wrap here: the neighbour list wraps positions when it is rebuilt (see NeighborList).
+                        x[k] += dt * (v[k] + h);
+                        v[k] += h;
+                    }
+                });
         }
     }
 
@@ -146,7 +192,7 @@ impl Engine {
         }
     }
 
-    fn compute_forces(&mut self) {
+    fn compute_forces(&mut self, clock: &mut Lap) {
         let noise = PairNoise::for_step(self.seed, self.step);
         let inv_sqrt_dt = 1.0 / self.dt.sqrt();
         self.pair_forces.compute(
@@ -157,9 +203,12 @@ impl Engine {
             noise,
             inv_sqrt_dt,
         );
-        self.pair_forces.gather(&self.list, &mut self.particles.force);
-        self.virial = self.pair_forces.virial();
+        self.timers.pair_forces += clock.lap();
+        self.pair_forces
+            .gather(&self.list, &mut self.particles.force);
+        self.timers.gather += clock.lap();
         self.body.apply(&mut self.particles);
+        self.timers.body_force += clock.lap();
     }
 
     /// The second half kick v += ½Δt·a(t+Δt).
@@ -168,13 +217,15 @@ impl Engine {
         let p = &mut self.particles;
         let species = &p.species;
         for a in 0..3 {
-            p.vel[a].par_chunks_mut(CHUNK).zip(p.force[a].par_chunks(CHUNK)).zip(species.par_chunks(CHUNK)).for_each(
-                |((v, f), s)| {
+            p.vel[a]
+                .par_chunks_mut(CHUNK)
+                .zip(p.force[a].par_chunks(CHUNK))
+                .zip(species.par_chunks(CHUNK))
+                .for_each(|((v, f), s)| {
                     for k in 0..v.len() {
                         v[k] += 0.5 * dt * f[k] * inv_mass[s[k] as usize];
                     }
-                },
-            );
+                });
         }
     }
 
@@ -196,7 +247,7 @@ impl Engine {
             step: self.step,
             time: self.step as f64 * self.dt,
             kt: twice_kinetic / dof,
-            pressure: (twice_kinetic + self.virial) / (3.0 * self.simbox.volume()),
+            pressure: (twice_kinetic + self.pair_forces.virial()) / (3.0 * self.simbox.volume()),
             momentum,
         }
     }
@@ -206,9 +257,16 @@ impl Engine {
         let p = &self.particles;
         for i in 0..p.len() {
             for a in 0..3 {
-                for (what, v) in [("position", p.pos[a][i]), ("velocity", p.vel[a][i]), ("force", p.force[a][i])] {
+                for (what, v) in [
+                    ("position", p.pos[a][i]),
+                    ("velocity", p.vel[a][i]),
+                    ("force", p.force[a][i]),
+                ] {
                     if !v.is_finite() {
-                        return Some(format!("particle {} has a non-finite {what} ({v})", p.id[i]));
+                        return Some(format!(
+                            "particle {} has a non-finite {what} ({v})",
+                            p.id[i]
+                        ));
                     }
                 }
             }

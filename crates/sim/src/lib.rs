@@ -19,6 +19,6 @@ pub mod run;
 pub mod scene;
 pub mod thermo;
 
-pub use engine::Engine;
+pub use engine::{Engine, PhaseTimers};
 pub use error::SimError;
 pub use scene::Scene;

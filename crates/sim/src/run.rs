@@ -5,7 +5,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::thermo::{ThermoSample, block_estimate};
-use crate::{Engine, Scene, SimError};
+use crate::{Engine, PhaseTimers, Scene, SimError};
 
 /// A temperature above this multiple of the thermostat's is a run-away, not a fluctuation.
 const RUNAWAY_FACTOR: f64 = 10.0;
@@ -53,11 +53,17 @@ pub struct RunSummary {
     pub state_sha256: String,
     pub neighbor_builds: u64,
     pub neighbor_pairs_per_particle: f64,
+    /// Wall time per phase of the step over the whole run.
+    pub phase_seconds: PhaseTimers,
 }
 
 /// Runs `scene.steps` steps of `engine`. Means are taken over samples every `output.sample_interval` steps after
 /// the first `equilibration_fraction` of the run; errors are block averages over `output.blocks` blocks.
-pub fn run(engine: &mut Engine, scene: &Scene, observer: &mut dyn Observer) -> Result<RunSummary, SimError> {
+pub fn run(
+    engine: &mut Engine,
+    scene: &Scene,
+    observer: &mut dyn Observer,
+) -> Result<RunSummary, SimError> {
     run_with(engine, scene, observer, &mut |_| {})
 }
 
@@ -77,7 +83,10 @@ pub fn run_with(
     let builds_before = engine.neighbor_list().builds();
     let (mut kts, mut pressures) = (Vec::new(), Vec::new());
     let emit = |observer: &mut dyn Observer, s: &ThermoSample| {
-        observer.thermo(s).map_err(|message| SimError::Observer { step: s.step, message })
+        observer.thermo(s).map_err(|message| SimError::Observer {
+            step: s.step,
+            message,
+        })
     };
     emit(observer, &engine.thermo())?;
     let started = Instant::now();
@@ -85,8 +94,8 @@ pub fn run_with(
     for _ in 0..steps {
         engine.step();
         let step = engine.step_count();
-        let sampled = step % out.sample_interval == 0 && step > equilibrated;
-        let reported = step % out.thermo_interval == 0 || step == last;
+        let sampled = step.is_multiple_of(out.sample_interval) && step > equilibrated;
+        let reported = step.is_multiple_of(out.thermo_interval) || step == last;
         if sampled || reported {
             let s = engine.thermo();
             check_stable(engine, &s, scene.kt)?;
@@ -106,8 +115,15 @@ pub fn run_with(
     }
     let wall = started.elapsed().as_secs_f64();
     let n = engine.particles().len();
-    let after = equilibrated_at.map_or(started, |t| t).elapsed().as_secs_f64();
-    let after_steps = if equilibrated_at.is_some() { last - equilibrated } else { steps };
+    let after = equilibrated_at
+        .map_or(started, |t| t)
+        .elapsed()
+        .as_secs_f64();
+    let after_steps = if equilibrated_at.is_some() {
+        last - equilibrated
+    } else {
+        steps
+    };
     let t = block_estimate(&kts, out.blocks);
     let p = block_estimate(&pressures, out.blocks);
     Ok(RunSummary {
@@ -130,17 +146,28 @@ pub fn run_with(
         state_sha256: engine.state_sha256(),
         neighbor_builds: engine.neighbor_list().builds() - builds_before,
         neighbor_pairs_per_particle: engine.neighbor_list().pairs() as f64 / n as f64,
+        phase_seconds: engine.timers(),
     })
 }
 
 fn check_stable(engine: &Engine, s: &ThermoSample, kt: f64) -> Result<(), SimError> {
-    let unstable = |cause: String| Err(SimError::Unstable { step: s.step, cause });
+    let unstable = |cause: String| {
+        Err(SimError::Unstable {
+            step: s.step,
+            cause,
+        })
+    };
     if !s.kt.is_finite() || !s.pressure.is_finite() {
-        let cause = engine.find_non_finite().unwrap_or_else(|| format!("kT = {}, p = {}", s.kt, s.pressure));
+        let cause = engine
+            .find_non_finite()
+            .unwrap_or_else(|| format!("kT = {}, p = {}", s.kt, s.pressure));
         return unstable(cause);
     }
     if s.kt > RUNAWAY_FACTOR * kt {
-        return unstable(format!("the temperature ran away to kT = {:.3} (thermostat at {kt})", s.kt));
+        return unstable(format!(
+            "the temperature ran away to kT = {:.3} (thermostat at {kt})",
+            s.kt
+        ));
     }
     Ok(())
 }

@@ -100,7 +100,9 @@ pub enum IntegratorSection {
 
 impl Default for IntegratorSection {
     fn default() -> Self {
-        Self::GrootWarren { lambda: default_lambda() }
+        Self::GrootWarren {
+            lambda: default_lambda(),
+        }
     }
 }
 
@@ -115,7 +117,9 @@ pub struct NeighborSection {
 
 impl Default for NeighborSection {
     fn default() -> Self {
-        Self { skin: default_skin() }
+        Self {
+            skin: default_skin(),
+        }
     }
 }
 
@@ -157,7 +161,10 @@ pub enum PairSection {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum BodyForceSection {
     /// The same force on every particle of the listed species.
-    Constant { force: [f64; 3], species: Vec<String> },
+    Constant {
+        force: [f64; 3],
+        species: Vec<String>,
+    },
     /// Reverse Poiseuille flow (Backer et al. 2005): +g x̂ for y < L_y/2, −g x̂ above, on the listed species.
     ReversePoiseuille { g: f64, species: Vec<String> },
 }
@@ -232,16 +239,20 @@ pub struct Scene {
 impl Scene {
     /// Reads, overrides and validates the scene at `path`.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, SimError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| SimError::Read { file: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Read {
+            file: path.to_path_buf(),
+            source,
+        })?;
         Self::from_toml(&text, path, overrides)
     }
 
     /// As [`Scene::load`], from text; `path` only names the source in messages.
     pub fn from_toml(text: &str, path: &Path, overrides: &[String]) -> Result<Self, SimError> {
         let text = apply_overrides(text, path, overrides)?;
-        let file: SceneFile = toml::from_str(&text)
-            .map_err(|e| SimError::Parse { file: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+        let file: SceneFile = toml::from_str(&text).map_err(|e| SimError::Parse {
+            file: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
         Self::validate(file, text, path)
     }
 
@@ -251,15 +262,24 @@ impl Scene {
     }
 
     fn validate(file: SceneFile, text: String, path: &Path) -> Result<Self, SimError> {
-        let bad = |key: &str, message: String| SimError::Invalid { file: path.to_path_buf(), key: key.into(), message };
+        let bad = |key: &str, message: String| SimError::Invalid {
+            file: path.to_path_buf(),
+            key: key.into(),
+            message,
+        };
         let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(bad(key, format!("must be positive and finite, got {v}"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(bad(key, format!("must be positive and finite, got {v}")))
+            }
         };
 
         for (a, l) in ["x", "y", "z"].iter().zip(file.simbox.lengths) {
             positive(&format!("box.lengths ({a})"), l)?;
         }
-        let simbox = SimBox::new(file.simbox.lengths).map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
+        let simbox = SimBox::new(file.simbox.lengths)
+            .map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
         let kt = positive("kT", file.kt)?;
         let dt = positive("run.dt", file.run.dt)?;
         if file.run.steps == 0 {
@@ -268,14 +288,20 @@ impl Scene {
         let integrator = match file.integrator {
             IntegratorSection::GrootWarren { lambda } => {
                 if !(0.0..=1.0).contains(&lambda) {
-                    return Err(bad("integrator.lambda", format!("must lie in [0, 1], got {lambda}")));
+                    return Err(bad(
+                        "integrator.lambda",
+                        format!("must lie in [0, 1], got {lambda}"),
+                    ));
                 }
                 Integrator::GrootWarren { lambda }
             }
         };
         let skin = file.neighbor.skin;
         if !(skin.is_finite() && skin >= 0.0) {
-            return Err(bad("neighbor.skin", format!("must be non-negative and finite, got {skin}")));
+            return Err(bad(
+                "neighbor.skin",
+                format!("must be non-negative and finite, got {skin}"),
+            ));
         }
 
         if file.species.is_empty() {
@@ -285,7 +311,10 @@ impl Scene {
         for (k, s) in file.species.iter().enumerate() {
             let key = |field: &str| format!("species[{k}].{field} ({})", s.name);
             if s.name.is_empty() {
-                return Err(bad(&format!("species[{k}].name"), "must not be empty".into()));
+                return Err(bad(
+                    &format!("species[{k}].name"),
+                    "must not be empty".into(),
+                ));
             }
             if file.species[..k].iter().any(|o| o.name == s.name) {
                 return Err(bad(&key("name"), "declared twice".into()));
@@ -303,20 +332,42 @@ impl Scene {
                     (n * simbox.volume()).round() as u64
                 }
                 (None, Some(c)) => c,
-                _ => return Err(bad(&key("number_density"), "give exactly one of number_density and count".into())),
+                _ => {
+                    return Err(bad(
+                        &key("number_density"),
+                        "give exactly one of number_density and count".into(),
+                    ));
+                }
             };
             if count > u32::MAX as u64 / 2 {
-                return Err(bad(&key("count"), format!("{count} particles is more than this engine can index")));
+                return Err(bad(
+                    &key("count"),
+                    format!("{count} particles is more than this engine can index"),
+                ));
             }
-            species.push(Species { name: s.name.clone(), mass, radius: s.radius, count });
+            species.push(Species {
+                name: s.name.clone(),
+                mass,
+                radius: s.radius,
+                count,
+            });
         }
         if species.iter().map(|s| s.count).sum::<u64>() < 2 {
-            return Err(bad("species", "the scene has fewer than two particles".into()));
+            return Err(bad(
+                "species",
+                "the scene has fewer than two particles".into(),
+            ));
         }
         let index = |key: &str, name: &str| {
             species.iter().position(|s| s.name == name).ok_or_else(|| {
                 let known: Vec<&str> = species.iter().map(|s| s.name.as_str()).collect();
-                bad(key, format!("unknown species \"{name}\" (declared: {})", known.join(", ")))
+                bad(
+                    key,
+                    format!(
+                        "unknown species \"{name}\" (declared: {})",
+                        known.join(", ")
+                    ),
+                )
             })
         };
 
@@ -324,19 +375,30 @@ impl Scene {
         let mut declared = Vec::new();
         for (k, p) in file.pairs.iter().enumerate() {
             match p {
-                PairSection::Dpd { species: names, a, gamma, cutoff } => {
+                PairSection::Dpd {
+                    species: names,
+                    a,
+                    gamma,
+                    cutoff,
+                } => {
                     let key = |field: &str| format!("pairs[{k}].{field}");
                     let si = index(&key("species"), &names[0])?;
                     let sj = index(&key("species"), &names[1])?;
                     if declared.contains(&(si.min(sj), si.max(sj))) {
-                        return Err(bad(&key("species"), format!("{} – {} declared twice", names[0], names[1])));
+                        return Err(bad(
+                            &key("species"),
+                            format!("{} – {} declared twice", names[0], names[1]),
+                        ));
                     }
                     declared.push((si.min(sj), si.max(sj)));
                     if !a.is_finite() {
                         return Err(bad(&key("a"), format!("must be finite, got {a}")));
                     }
                     if !(gamma.is_finite() && *gamma >= 0.0) {
-                        return Err(bad(&key("gamma"), format!("must be non-negative and finite, got {gamma}")));
+                        return Err(bad(
+                            &key("gamma"),
+                            format!("must be non-negative and finite, got {gamma}"),
+                        ));
                     }
                     let cutoff = positive(&key("cutoff"), *cutoff)?;
                     let offset = species[si].radius + species[sj].radius;
@@ -345,7 +407,10 @@ impl Scene {
             }
         }
         if pairs.max_range() == 0.0 {
-            return Err(bad("pairs", "no pair interaction is declared; an ideal gas needs no neighbour list".into()));
+            return Err(bad(
+                "pairs",
+                "no pair interaction is declared; an ideal gas needs no neighbour list".into(),
+            ));
         }
         plugflow_core::CellGrid::new(&simbox, pairs.max_range() + skin)
             .map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
@@ -356,7 +421,10 @@ impl Scene {
                 let mask = |names: &[String]| -> Result<Vec<bool>, SimError> {
                     let mut m = vec![false; species.len()];
                     if names.is_empty() {
-                        return Err(bad("body_force.species", "list at least one species".into()));
+                        return Err(bad(
+                            "body_force.species",
+                            "list at least one species".into(),
+                        ));
                     }
                     for n in names {
                         m[index("body_force.species", n)?] = true;
@@ -364,11 +432,20 @@ impl Scene {
                     Ok(m)
                 };
                 match section {
-                    BodyForceSection::Constant { force, species: names } => {
+                    BodyForceSection::Constant {
+                        force,
+                        species: names,
+                    } => {
                         if force.iter().any(|f| !f.is_finite()) {
-                            return Err(bad("body_force.force", format!("must be finite, got {force:?}")));
+                            return Err(bad(
+                                "body_force.force",
+                                format!("must be finite, got {force:?}"),
+                            ));
                         }
-                        BodyForce::Constant { force: *force, on: mask(names)? }
+                        BodyForce::Constant {
+                            force: *force,
+                            on: mask(names)?,
+                        }
                     }
                     BodyForceSection::ReversePoiseuille { g, species: names } => {
                         if !g.is_finite() {
@@ -386,7 +463,10 @@ impl Scene {
         };
 
         let o = &file.output;
-        for (key, v) in [("output.thermo_interval", o.thermo_interval), ("output.sample_interval", o.sample_interval)] {
+        for (key, v) in [
+            ("output.thermo_interval", o.thermo_interval),
+            ("output.sample_interval", o.sample_interval),
+        ] {
             if v == 0 {
                 return Err(bad(key, "must be at least 1".into()));
             }
@@ -398,7 +478,13 @@ impl Scene {
             ));
         }
         if o.blocks < 2 {
-            return Err(bad("output.blocks", format!("at least 2 blocks are needed for an error bar, got {}", o.blocks)));
+            return Err(bad(
+                "output.blocks",
+                format!(
+                    "at least 2 blocks are needed for an error bar, got {}",
+                    o.blocks
+                ),
+            ));
         }
         let output = OutputSettings {
             thermo_interval: o.thermo_interval,
@@ -434,12 +520,20 @@ pub fn apply_overrides(text: &str, path: &Path, overrides: &[String]) -> Result<
     if overrides.is_empty() {
         return Ok(text.to_string());
     }
-    let mut doc: toml_edit::DocumentMut = text
-        .parse()
-        .map_err(|e: toml_edit::TomlError| SimError::Parse { file: path.to_path_buf(), message: e.to_string() })?;
+    let mut doc: toml_edit::DocumentMut =
+        text.parse()
+            .map_err(|e: toml_edit::TomlError| SimError::Parse {
+                file: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
     for assignment in overrides {
-        let fail = |message: String| SimError::Override { assignment: assignment.clone(), message };
-        let (key, raw) = assignment.split_once('=').ok_or_else(|| fail("expected key.path=value".into()))?;
+        let fail = |message: String| SimError::Override {
+            assignment: assignment.clone(),
+            message,
+        };
+        let (key, raw) = assignment
+            .split_once('=')
+            .ok_or_else(|| fail("expected key.path=value".into()))?;
         let segments: Vec<&str> = key.trim().split('.').collect();
         if segments.iter().any(|s| s.trim().is_empty()) {
             return Err(fail("empty segment in the key path".into()));
@@ -450,21 +544,38 @@ pub fn apply_overrides(text: &str, path: &Path, overrides: &[String]) -> Result<
 }
 
 /// Sets `segments` below `item` (reached by the path `here`) to `value`.
-fn assign(item: &mut toml_edit::Item, segments: &[&str], value: toml_edit::Value, here: &str) -> Result<(), String> {
-    let Some((&seg, rest)) = segments.split_first() else { return Ok(()) };
-    let path = if here.is_empty() { seg.to_string() } else { format!("{here}.{seg}") };
+fn assign(
+    item: &mut toml_edit::Item,
+    segments: &[&str],
+    value: toml_edit::Value,
+    here: &str,
+) -> Result<(), String> {
+    let Some((&seg, rest)) = segments.split_first() else {
+        return Ok(());
+    };
+    let path = if here.is_empty() {
+        seg.to_string()
+    } else {
+        format!("{here}.{seg}")
+    };
     let Ok(idx) = seg.parse::<usize>() else {
-        let table = item.as_table_like_mut().ok_or_else(|| format!("{here} is not a table"))?;
+        let table = item
+            .as_table_like_mut()
+            .ok_or_else(|| format!("{here} is not a table"))?;
         return assign_key(table, seg, rest, value, &path);
     };
     let missing = |len: usize| format!("{here} has {len} entries, no entry {idx}");
     if let Some(tables) = item.as_array_of_tables_mut() {
         let len = tables.len();
         let table = tables.get_mut(idx).ok_or_else(|| missing(len))?;
-        let Some((&next, rest)) = rest.split_first() else { return Err(format!("{path} is a table; set one of its keys")) };
+        let Some((&next, rest)) = rest.split_first() else {
+            return Err(format!("{path} is a table; set one of its keys"));
+        };
         return assign_key(table, next, rest, value, &format!("{path}.{next}"));
     }
-    let array = item.as_array_mut().ok_or_else(|| format!("{here} is not an array"))?;
+    let array = item
+        .as_array_mut()
+        .ok_or_else(|| format!("{here} is not an array"))?;
     if !rest.is_empty() {
         return Err(format!("{path} is a plain value, it has no keys"));
     }
@@ -486,9 +597,15 @@ fn assign_key(
         table.insert(key, toml_edit::Item::Value(value));
         return Ok(());
     }
-    assign(table.entry(key).or_insert(toml_edit::table()), rest, value, path)
+    assign(
+        table.entry(key).or_insert(toml_edit::table()),
+        rest,
+        value,
+        path,
+    )
 }
 
 fn parse_value(raw: &str) -> toml_edit::Value {
-    raw.parse::<toml_edit::Value>().unwrap_or_else(|_| toml_edit::Value::from(raw))
+    raw.parse::<toml_edit::Value>()
+        .unwrap_or_else(|_| toml_edit::Value::from(raw))
 }

@@ -31,17 +31,29 @@ pub struct Estimate {
 /// Samples that do not fill the last block are dropped from the error (not from the mean).
 pub fn block_estimate(values: &[f64], blocks: usize) -> Estimate {
     let n = values.len();
-    let mean = if n == 0 { f64::NAN } else { values.iter().sum::<f64>() / n as f64 };
+    let mean = if n == 0 {
+        f64::NAN
+    } else {
+        values.iter().sum::<f64>() / n as f64
+    };
     let per = if blocks == 0 { 0 } else { n / blocks };
     let stderr = if per == 0 || blocks < 2 {
         f64::NAN
     } else {
-        let means: Vec<f64> = values.chunks_exact(per).take(blocks).map(|b| b.iter().sum::<f64>() / per as f64).collect();
+        let means: Vec<f64> = values
+            .chunks_exact(per)
+            .take(blocks)
+            .map(|b| b.iter().sum::<f64>() / per as f64)
+            .collect();
         let m = means.iter().sum::<f64>() / blocks as f64;
         let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (blocks - 1) as f64;
         (var / blocks as f64).sqrt()
     };
-    Estimate { mean, stderr, samples: n }
+    Estimate {
+        mean,
+        stderr,
+        samples: n,
+    }
 }
 
 #[cfg(test)]
@@ -51,7 +63,9 @@ mod tests {
     #[test]
     fn block_estimate_of_independent_samples_matches_the_textbook_error() {
         // Alternating ±1 has mean 0; blocks of even length have mean exactly 0, so stderr is 0.
-        let v: Vec<f64> = (0..100).map(|k| if k % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let v: Vec<f64> = (0..100)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         let e = block_estimate(&v, 10);
         assert_eq!(e.mean, 0.0);
         assert_eq!(e.stderr, 0.0);

@@ -27,7 +27,10 @@ fn scene(overrides: &[&str]) -> Scene {
 }
 
 fn run(scene: &Scene, threads: usize) -> Engine {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
     pool.install(|| {
         let mut e = Engine::new(scene).expect("engine");
         for _ in 0..scene.steps {
@@ -48,20 +51,36 @@ fn total_momentum_is_conserved_to_round_off() {
     let e = run(&s, 2);
     let p = e.thermo().momentum;
     for a in 0..3 {
-        assert!((p[a] - p0[a]).abs() < 1e-10, "axis {a}: momentum {} → {}", p0[a], p[a]);
+        assert!(
+            (p[a] - p0[a]).abs() < 1e-10,
+            "axis {a}: momentum {} → {}",
+            p0[a],
+            p[a]
+        );
     }
-    assert!(e.neighbor_list().builds() > 5, "the test must cross several list rebuilds");
+    assert!(
+        e.neighbor_list().builds() > 5,
+        "the test must cross several list rebuilds"
+    );
 }
 
 #[test]
 fn a_constant_body_force_adds_exactly_its_impulse() {
     // dP/dt = N·F exactly (the pair forces cancel), so after t = steps·Δt, P_x = N·F·t up to round-off.
-    let s = scene(&["body_force.kind=constant", "body_force.force=[0.05, 0, 0]", "body_force.species=[\"fluid\"]"]);
+    let s = scene(&[
+        "body_force.kind=constant",
+        "body_force.force=[0.05, 0, 0]",
+        "body_force.species=[\"fluid\"]",
+    ]);
     let e = run(&s, 2);
     let n = e.particles().len() as f64;
     let expected = n * 0.05 * s.steps as f64 * s.dt;
     let p = e.thermo().momentum;
-    assert!((p[0] - expected).abs() < 1e-9 * expected, "P_x = {} vs N·F·t = {expected}", p[0]);
+    assert!(
+        (p[0] - expected).abs() < 1e-9 * expected,
+        "P_x = {} vs N·F·t = {expected}",
+        p[0]
+    );
     assert!(p[1].abs() < 1e-10 && p[2].abs() < 1e-10);
 }
 
@@ -80,9 +99,18 @@ fn one_and_two_threads_give_the_bit_identical_trajectory() {
 #[test]
 fn a_blown_up_time_step_is_reported_with_its_step() {
     // Δt = 0.5 is an order of magnitude past the DPD stability limit: the temperature runs away within steps.
-    let s = scene(&["run.dt=0.5", "run.steps=200", "output.thermo_interval=1", "output.sample_interval=1"]);
+    let s = scene(&[
+        "run.dt=0.5",
+        "run.steps=200",
+        "output.thermo_interval=1",
+        "output.sample_interval=1",
+    ]);
     let mut e = Engine::new(&s).expect("engine");
-    let err = plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
+    let err =
+        plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
     let msg = err.to_string();
-    assert!(msg.contains("unstable at step") && msg.contains("reduce run.dt"), "{msg}");
+    assert!(
+        msg.contains("unstable at step") && msg.contains("reduce run.dt"),
+        "{msg}"
+    );
 }

@@ -28,9 +28,19 @@ fn bad_scenes_are_rejected_with_the_expected_message() {
             Ok(_) => panic!("{} was accepted", path.display()),
             Err(e) => e.to_string(),
         };
-        assert!(err.contains(expected), "{}:\n  expected …{expected}…\n  got {err}", path.display());
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-        assert!(err.contains(name), "{name}: the message does not name the file: {err}");
+        assert!(
+            err.contains(expected),
+            "{}:\n  expected …{expected}…\n  got {err}",
+            path.display()
+        );
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default();
+        assert!(
+            err.contains(name),
+            "{name}: the message does not name the file: {err}"
+        );
         checked += 1;
     }
     assert!(checked >= 10, "only {checked} fixtures found");
@@ -78,7 +88,13 @@ fn overrides_reach_nested_keys_arrays_of_tables_and_new_sections() {
     assert_eq!(s.seed, 99);
     assert_eq!(s.particle_count(), 3 * 6 * 7 * 8);
     assert!(s.text.contains("a = 20"));
-    assert!(matches!(s.body, plugflow_sim::body::BodyForce::Constant { force: [0.1, 0.0, 0.0], .. }));
+    assert!(matches!(
+        s.body,
+        plugflow_sim::body::BodyForce::Constant {
+            force: [0.1, 0.0, 0.0],
+            ..
+        }
+    ));
 }
 
 #[test]
@@ -91,7 +107,13 @@ fn bad_overrides_name_the_assignment() {
         ("run.tstep=1", "unknown field `tstep`"),
         ("run..dt=1", "empty segment"),
     ] {
-        let err = Scene::load(&path, &[set.to_string()]).err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(err.contains(expected), "--set {set}: expected …{expected}…, got {err:?}");
+        let err = Scene::load(&path, &[set.to_string()])
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            err.contains(expected),
+            "--set {set}: expected …{expected}…, got {err:?}"
+        );
     }
 }

@@ -18,12 +18,18 @@ pub struct Dpd {
     pub gamma: f64,
     pub sigma: f64,
     pub cutoff: f64,
-    inv_cutoff: f64,
+    pub(crate) inv_cutoff: f64,
 }
 
 impl Dpd {
     pub fn new(a: f64, gamma: f64, kt: f64, cutoff: f64) -> Self {
-        Self { a, gamma, sigma: (2.0 * gamma * kt).sqrt(), cutoff, inv_cutoff: 1.0 / cutoff }
+        Self {
+            a,
+            gamma,
+            sigma: (2.0 * gamma * kt).sqrt(),
+            cutoff,
+            inv_cutoff: 1.0 / cutoff,
+        }
     }
 
     /// Scalar force on i along r̂ for surface distance `s` (< cutoff), relative normal velocity
@@ -77,7 +83,11 @@ mod tests {
         let h = 1e-6;
         for s in [-0.3, 0.0, 0.1, 0.5, 0.9, 0.999] {
             let fd = -(d.energy(s + h) - d.energy(s - h)) / (2.0 * h);
-            assert!((d.evaluate(s, 0.0, 0.0) - fd).abs() < 1e-7, "s = {s}: {} vs {fd}", d.evaluate(s, 0.0, 0.0));
+            assert!(
+                (d.evaluate(s, 0.0, 0.0) - fd).abs() < 1e-7,
+                "s = {s}: {} vs {fd}",
+                d.evaluate(s, 0.0, 0.0)
+            );
         }
     }
 
@@ -85,7 +95,13 @@ mod tests {
     fn dissipation_opposes_approach_and_separation() {
         let d = fluid();
         let c = d.evaluate(0.5, 0.0, 0.0);
-        assert!(d.evaluate(0.5, 1.0, 0.0) < c, "separating pair is pulled together");
-        assert!(d.evaluate(0.5, -1.0, 0.0) > c, "approaching pair is pushed apart");
+        assert!(
+            d.evaluate(0.5, 1.0, 0.0) < c,
+            "separating pair is pulled together"
+        );
+        assert!(
+            d.evaluate(0.5, -1.0, 0.0) > c,
+            "approaching pair is pushed apart"
+        );
     }
 }
