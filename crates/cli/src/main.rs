@@ -107,13 +107,24 @@ fn run(cli: Cli) -> Result<()> {
                 .build()
                 .context("starting threads")?;
             let mut dir = rundir::RunDir::create(&out, &scene)?;
-            let summary = pool.install(|| -> Result<_> {
+            let outcome = pool.install(|| -> Result<_> {
                 let mut engine = Engine::new(&scene)?;
                 let mut observer = progress::Reporter::new(&mut dir, scene.steps, quiet);
                 let summary = plugflow_sim::run::run(&mut engine, &scene, &mut observer);
                 observer.finish();
                 Ok(summary?)
-            })?;
+            });
+            let summary = match outcome {
+                Ok(summary) => summary,
+                Err(e) => {
+                    // What was recorded (scene.toml, thermo.csv up to the failing step) stays; error.txt says why.
+                    dir.write_error(&format!("{e:#}"))?;
+                    return Err(e.context(format!(
+                        "run directory {} keeps the data up to the failure",
+                        out.display()
+                    )));
+                }
+            };
             dir.write_summary(&summary)?;
             if !quiet {
                 eprintln!(

@@ -19,6 +19,10 @@ impl RunDir {
     /// Creates `dir`, writes the resolved scene (`scene.toml`, overrides applied) and opens `thermo.csv`.
     pub fn create(dir: &Path, scene: &Scene) -> Result<Self> {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        // A stale outcome from an earlier run in the same directory must not be mistaken for this run's.
+        for stale in ["summary.json", "error.txt"] {
+            let _ = fs::remove_file(dir.join(stale));
+        }
         write_atomic(&dir.join("scene.toml"), scene.text.as_bytes())?;
         let path = dir.join("thermo.csv");
         let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
@@ -39,6 +43,15 @@ impl RunDir {
         )?;
         // Rows are rare (every thermo_interval steps); flushing each keeps the series on disk if the run dies.
         self.thermo.flush()
+    }
+
+    /// Records why a run stopped, beside whatever it wrote before.
+    pub fn write_error(&mut self, message: &str) -> Result<()> {
+        self.thermo.flush()?;
+        write_atomic(
+            &self.dir.join("error.txt"),
+            format!("{message}\n").as_bytes(),
+        )
     }
 
     pub fn write_summary(&mut self, summary: &RunSummary) -> Result<()> {

@@ -3,10 +3,10 @@ use std::path::PathBuf;
 /// Everything that can go wrong in this crate. Scene errors name the file and the key; run errors name the step.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read: {error}")]
     Read {
         file: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{file}: {message}")]
     Parse { file: PathBuf, message: String },

@@ -98,13 +98,14 @@ pub fn run_with(
         let reported = step.is_multiple_of(out.thermo_interval) || step == last;
         if sampled || reported {
             let s = engine.thermo();
+            // The row goes out before the stability check, so a failing run's last row shows what went wrong.
+            if reported {
+                emit(observer, &s)?;
+            }
             check_stable(engine, &s, scene.kt)?;
             if sampled {
                 kts.push(s.kt);
                 pressures.push(s.pressure);
-            }
-            if reported {
-                emit(observer, &s)?;
             }
         }
         if step == equilibrated {

@@ -239,9 +239,9 @@ pub struct Scene {
 impl Scene {
     /// Reads, overrides and validates the scene at `path`.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Read {
+        let text = std::fs::read_to_string(path).map_err(|error| SimError::Read {
             file: path.to_path_buf(),
-            source,
+            error,
         })?;
         Self::from_toml(&text, path, overrides)
     }
