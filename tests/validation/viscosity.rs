@@ -7,7 +7,7 @@
 //!
 //! Reference: MODEL.md, "reverse-Poiseuille measurements of this fluid give about 0.86" (kinetic theory, Eq. 8 of
 //! the paper, gives 0.957, which neglects the conservative force's contribution and overestimates).
-//! Tolerance 3 % (the issue's); the run's statistical error, from five blocks, is ≈ 0.8 % and is checked to be under 1 %.
+//! Tolerance 3 % (the issue's); the run's statistical error, from five blocks, is ≈ 0.5 % and is checked to be under 1 %.
 
 use plugflow_validation::{run_observed, scene};
 

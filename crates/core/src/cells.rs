@@ -86,8 +86,8 @@ impl CellGrid {
         (self.coord(x, 0) * self.n[1] + self.coord(y, 1)) * self.n[2] + self.coord(z, 2)
     }
 
-    /// Bins the particles; returns the stable counting-sort order (old index of each new slot) and records where
-    /// each cell's particles start in that order.
+    /// Bins the particles; returns the order by (cell, id) (old index of each new slot) and records where each
+    /// cell's particles start in that order.
     pub fn bin(&mut self, p: &Particles) -> Vec<u32> {
         let ncell = self.len();
         let cells: Vec<u32> = (0..p.len())
@@ -106,6 +106,12 @@ impl CellGrid {
             let slot = &mut next[c as usize];
             order[*slot as usize] = i as u32;
             *slot += 1;
+        }
+        // Within a cell, order by id: the sorted order (and so every sum over the list) then depends only on the
+        // positions and ids, not on the order the particles came in, so a state restored in id order continues
+        // bit for bit.
+        for c in 0..ncell {
+            order[start[c] as usize..start[c + 1] as usize].sort_unstable_by_key(|&k| p.id[k as usize]);
         }
         self.cell_start = start;
         order
