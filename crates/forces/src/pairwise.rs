@@ -51,17 +51,18 @@ impl PairForces {
     ) {
         match table.single_entry() {
             // One species, so one possible pair (the fluid-only scenes): the parameters are loop constants.
-            Some(entry) => self.compute_with(table, list, p, vel, noise, inv_sqrt_dt, |_| entry),
-            None => self.compute_with(table, list, p, vel, noise, inv_sqrt_dt, |t| {
+            Some(entry) => self.compute_with(None, list, p, vel, noise, inv_sqrt_dt, |_| entry),
+            None => self.compute_with(Some(table), list, p, vel, noise, inv_sqrt_dt, |t| {
                 table.entry_of_type(t)
             }),
         }
     }
 
     #[allow(clippy::too_many_arguments)]
+    /// `typed` is the table when pairs differ by species, so that the first pass records each slot's pair type.
     fn compute_with(
         &mut self,
-        table: &PairTable,
+        typed: Option<&PairTable>,
         list: &NeighborList,
         p: &Particles,
         vel: &[Vec<f64>; 3],
@@ -87,7 +88,7 @@ impl PairForces {
                 let range = c * SLOT_CHUNK..c * SLOT_CHUNK + fx.len();
                 SCRATCH.with_borrow_mut(|g| {
                     g.gather(
-                        table,
+                        typed,
                         list,
                         p,
                         vel,
@@ -150,7 +151,6 @@ struct Geometry {
     dx: Vec<f64>,
     dy: Vec<f64>,
     dz: Vec<f64>,
-    r2: Vec<f64>,
     /// (r_i − r_j)·(v_i − v_j)
     dot: Vec<f64>,
     counter: Vec<u64>,
@@ -162,7 +162,7 @@ impl Geometry {
     #[allow(clippy::too_many_arguments)]
     fn gather(
         &mut self,
-        table: &PairTable,
+        typed: Option<&PairTable>,
         list: &NeighborList,
         p: &Particles,
         vel: &[Vec<f64>; 3],
@@ -175,7 +175,6 @@ impl Geometry {
             &mut self.dx,
             &mut self.dy,
             &mut self.dz,
-            &mut self.r2,
             &mut self.dot,
         ] {
             v.resize(m, 0.0);
@@ -194,7 +193,7 @@ impl Geometry {
         );
         let (nbrs, codes) = (&nbrs[..m], &codes[..m]);
         let (dxs, dys, dzs) = (&mut self.dx[..m], &mut self.dy[..m], &mut self.dz[..m]);
-        let (r2s, dots) = (&mut self.r2[..m], &mut self.dot[..m]);
+        let dots = &mut self.dot[..m];
         let (counters, types) = (&mut self.counter[..m], &mut self.pair_type[..m]);
         for k in 0..m {
             let (i, j) = (rows[k] as usize, nbrs[k] as usize);
@@ -210,7 +209,6 @@ impl Geometry {
             dxs[k] = dx;
             dys[k] = dy;
             dzs[k] = dz;
-            r2s[k] = dx * dx + dy * dy + dz * dz;
             dots[k] = dx * (g(vx, i) - g(vx, j))
                 + dy * (g(vy, i) - g(vy, j))
                 + dz * (g(vz, i) - g(vz, j));
@@ -223,7 +221,9 @@ impl Geometry {
                 )
             };
             counters[k] = PairNoise::counter(idi, idj);
-            types[k] = table.pair_type(si, sj);
+            if let Some(table) = typed {
+                types[k] = table.pair_type(si, sj);
+            }
         }
     }
 }
@@ -244,11 +244,11 @@ fn evaluate(
 ) {
     let m = fx.len();
     let (fy, fz, w) = (&mut fy[..m], &mut fz[..m], &mut w[..m]);
-    let (dx, dy, dz, r2s, dots) = (&g.dx[..m], &g.dy[..m], &g.dz[..m], &g.r2[..m], &g.dot[..m]);
+    let (dx, dy, dz, dots) = (&g.dx[..m], &g.dy[..m], &g.dz[..m], &g.dot[..m]);
     let (counters, types) = (&g.counter[..m], &g.pair_type[..m]);
     for k in 0..m {
         let e = params(types[k]);
-        let r2 = r2s[k];
+        let r2 = dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k];
         // r = 0 has no direction; two points never coincide in a physical run.
         let inside = r2 < e.range2 && r2 > 0.0;
         let r = r2.sqrt();
