@@ -8,8 +8,23 @@ use crate::{AXES, GeometryError, Particles, SimBox};
 pub struct CellGrid {
     n: [usize; 3],
     forward: Vec<[(usize, u8); 13]>,
+    /// Per cell, its own cell and 13 forward neighbours merged into runs of consecutive cell indices that share
+    /// an image code: `runs[run_start[c]..run_start[c + 1]]`, the cell itself opening the first run.
+    run_start: Vec<u32>,
+    runs: Vec<CellRun>,
     inv_size: [f64; 3],
     cell_start: Vec<u32>,
+}
+
+/// The image code of no shift (see `NeighborList::shift`).
+pub(crate) const CENTRE: u8 = 13;
+
+/// Consecutive cells `start..end` whose particles are all seen under one image code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellRun {
+    pub start: u32,
+    pub end: u32,
+    pub code: u8,
 }
 
 /// The 13 "forward" neighbour offsets: with the cell itself they cover every unordered pair of adjacent cells once.
@@ -56,10 +71,39 @@ impl CellGrid {
         let mut grid = Self {
             n,
             forward: Vec::new(),
+            run_start: Vec::new(),
+            runs: Vec::new(),
             inv_size,
             cell_start: Vec::new(),
         };
         grid.forward = (0..grid.len()).map(|c| grid.compute_forward(c)).collect();
+        grid.run_start.push(0);
+        for c in 0..grid.len() {
+            let mut cells: Vec<(usize, u8)> = grid.forward[c].to_vec();
+            cells.push((c, CENTRE));
+            cells.sort_unstable();
+            let first = grid.runs.len();
+            for (cell, code) in cells {
+                let open = grid.runs.len() > first;
+                match grid.runs.last_mut() {
+                    Some(run) if open && run.end as usize == cell && run.code == code => {
+                        run.end += 1
+                    }
+                    _ => grid.runs.push(CellRun {
+                        start: cell as u32,
+                        end: cell as u32 + 1,
+                        code,
+                    }),
+                }
+            }
+            // The cell's own run must come first (a pair search starts it after the particle itself).
+            let own = (first..grid.runs.len()).find(|&r| grid.runs[r].start as usize == c);
+            let own = own.expect(
+                "a cell opens one of its runs: no forward neighbour precedes it with its code",
+            );
+            grid.runs.swap(first, own);
+            grid.run_start.push(grid.runs.len() as u32);
+        }
         Ok(grid)
     }
 
@@ -111,7 +155,8 @@ impl CellGrid {
         // positions and ids, not on the order the particles came in, so a state restored in id order continues
         // bit for bit.
         for c in 0..ncell {
-            order[start[c] as usize..start[c + 1] as usize].sort_unstable_by_key(|&k| p.id[k as usize]);
+            order[start[c] as usize..start[c + 1] as usize]
+                .sort_unstable_by_key(|&k| p.id[k as usize]);
         }
         self.cell_start = start;
         order
@@ -121,6 +166,19 @@ impl CellGrid {
     #[inline]
     pub fn members(&self, cell: usize) -> std::ops::Range<usize> {
         self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize
+    }
+
+    /// The cell and its forward neighbours as runs of consecutive cells with one image code each (about 5 runs
+    /// instead of 14 cells where no face is crossed), the cell itself opening the first.
+    #[inline]
+    pub fn runs(&self, cell: usize) -> &[CellRun] {
+        &self.runs[self.run_start[cell] as usize..self.run_start[cell + 1] as usize]
+    }
+
+    /// The sorted-index range of the particles in a run of cells.
+    #[inline]
+    pub fn run_members(&self, run: &CellRun) -> std::ops::Range<usize> {
+        self.cell_start[run.start as usize] as usize..self.cell_start[run.end as usize] as usize
     }
 
     /// The cell's 13 forward neighbours, with periodic wrap-around, each with the image code of the shift that
@@ -182,6 +240,30 @@ mod tests {
             nb.sort();
             nb.dedup();
             assert_eq!(nb.len(), 14);
+        }
+    }
+
+    #[test]
+    fn runs_cover_the_cell_and_its_forward_neighbours_once() {
+        for lengths in [[3.0, 3.0, 3.0], [5.0, 4.0, 7.0], [12.0, 50.0, 12.0]] {
+            let b = SimBox::new(lengths).unwrap();
+            let g = CellGrid::new(&b, 1.0).unwrap();
+            for c in 0..g.len() {
+                let mut from_runs: Vec<(usize, u8)> = Vec::new();
+                for run in g.runs(c) {
+                    from_runs.extend((run.start..run.end).map(|k| (k as usize, run.code)));
+                }
+                assert_eq!(
+                    g.runs(c)[0].start as usize,
+                    c,
+                    "own cell opens the first run"
+                );
+                let mut expected = g.forward_neighbors(c).to_vec();
+                expected.push((c, CENTRE));
+                expected.sort_unstable();
+                from_runs.sort_unstable();
+                assert_eq!(from_runs, expected);
+            }
         }
     }
 

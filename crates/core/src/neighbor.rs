@@ -180,20 +180,22 @@ impl NeighborList {
                     let (xi, yi, zi) = (x[i], y[i], z[i]);
                     // Branch-free compaction: every candidate is written, and the cursor advances only for those
                     // within reach. About a quarter are, so a branch here would be mispredicted constantly.
-                    let own = i + 1..grid.members(c).end;
-                    let around = grid.forward_neighbors(c);
-                    let candidates = own.len()
-                        + around
-                            .iter()
-                            .map(|&(nc, _)| grid.members(nc).len())
-                            .sum::<usize>();
+                    let runs = grid.runs(c);
+                    let candidates = runs
+                        .iter()
+                        .map(|r| grid.run_members(r).len())
+                        .sum::<usize>();
                     nbrs.resize(before + candidates, 0);
                     codes.resize(before + candidates, 0);
                     let (out, out_codes) = (&mut nbrs[before..], &mut codes[before..]);
                     let mut found = 0;
-                    for (range, code) in std::iter::once((own, CENTRE))
-                        .chain(around.iter().map(|&(nc, code)| (grid.members(nc), code)))
-                    {
+                    for (k, run) in runs.iter().enumerate() {
+                        let mut range = grid.run_members(run);
+                        if k == 0 {
+                            // The cell's own run: only the particles after i, so each pair is seen once.
+                            range.start = i + 1;
+                        }
+                        let code = run.code;
                         let s = shifts[code as usize];
                         let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
                         let first = range.start;
@@ -258,9 +260,6 @@ impl NeighborList {
         self.incoming_start = start;
     }
 }
-
-/// The image code of a pair in the same cell.
-const CENTRE: u8 = 13;
 
 /// Image code `(sx + 1)·9 + (sy + 1)·3 + (sz + 1)` ↦ the shift (sx·L_x, sy·L_y, sz·L_z), s ∈ {−1, 0, 1}.
 fn shift_table(simbox: &SimBox) -> [[f64; 3]; 27] {

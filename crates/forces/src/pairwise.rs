@@ -171,12 +171,7 @@ impl Geometry {
         codes: &[u8],
     ) {
         let m = rows.len();
-        for v in [
-            &mut self.dx,
-            &mut self.dy,
-            &mut self.dz,
-            &mut self.dot,
-        ] {
+        for v in [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.dot] {
             v.resize(m, 0.0);
         }
         self.counter.resize(m, 0);

@@ -22,7 +22,14 @@ fn kernel_forces(mut p: Particles) -> (Vec<[f64; 3]>, f64) {
     list.build(&simbox, &mut p);
     let mut pf = PairForces::new();
     let vel = p.vel.clone();
-    pf.compute(&table(), &list, &p, &vel, PairNoise::for_step(SEED, STEP), 1.0 / DT.sqrt());
+    pf.compute(
+        &table(),
+        &list,
+        &p,
+        &vel,
+        PairNoise::for_step(SEED, STEP),
+        1.0 / DT.sqrt(),
+    );
     let mut force: [Vec<f64>; 3] = Default::default();
     for f in force.iter_mut() {
         f.resize(p.len(), 0.0);
@@ -55,7 +62,11 @@ fn a_pair_across_the_boundary_gets_the_dpd_force_and_its_exact_opposite() {
     let mag = Dpd::new(25.0, 4.5, 1.0, 1.0).evaluate(r, rdv, theta);
     for ax in 0..3 {
         let expected = mag * d[ax] / r;
-        assert!((f[0][ax] - expected).abs() < 1e-12, "axis {ax}: {} vs {expected}", f[0][ax]);
+        assert!(
+            (f[0][ax] - expected).abs() < 1e-12,
+            "axis {ax}: {} vs {expected}",
+            f[0][ax]
+        );
     }
     assert!((virial - mag * r).abs() < 1e-12);
 }
@@ -76,7 +87,11 @@ fn forces_do_not_depend_on_storage_order() {
     let pts: Vec<[f64; 3]> = (0..8)
         .map(|k| {
             let k = k as f64;
-            [2.0 + 0.31 * (k * 1.7).sin(), 2.0 + 0.29 * (k * 2.3).cos(), 2.0 + 0.05 * k]
+            [
+                2.0 + 0.31 * (k * 1.7).sin(),
+                2.0 + 0.29 * (k * 2.3).cos(),
+                2.0 + 0.05 * k,
+            ]
         })
         .collect();
     let vel = |k: usize| [0.1 * k as f64, -0.05 * k as f64, 0.02];
