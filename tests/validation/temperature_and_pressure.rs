@@ -24,7 +24,7 @@ fn report(label: &str, r: &RunSummary, lammps: Option<&Reference>) {
 }
 
 /// Same system, same integrator (λ = 0.5 is LAMMPS's `fix nve`): kT agrees with LAMMPS within three combined
-/// standard errors (≈ 0.0016: ours ≈ 5e-4 from 10 blocks, LAMMPS's 2e-4 from 3 seeds), and the pressure within
+/// standard errors (≈ 0.002: ours ≈ 7e-4 from 10 blocks, LAMMPS's 2e-4 from 3 seeds), and the pressure within
 /// 1 % (the tolerance; the two statistical errors are 0.02 % each, so 1 % would catch any missing or
 /// mis-signed virial term, which moves p by several units).
 fn matches_lammps(dt: f64, steps: u64) -> RunSummary {
@@ -83,7 +83,7 @@ fn velocity_verlet_temperature_rises_at_dt_0_04_as_in_lammps() {
 
 /// kT within 0.5 % of the thermostat at Δt = 0.01 (the bound). Plain velocity Verlet (λ = 0.5) sits on
 /// that bound in both codes (1.0052 in LAMMPS), so this is checked with Groot & Warren's λ = 0.65, which measures
-/// 1.0004 ± 0.0007 here. The run's standard error is checked to be under 1e-3, so the 0.5 % bound is a statement
+/// 1.0004 ± 0.0005 here. The run's standard error is checked to be under 1e-3, so the 0.5 % bound is a statement
 /// about the integrator, not about noise.
 #[test]
 fn groot_warren_lambda_0_65_holds_kt_within_half_a_percent_at_dt_0_01() {
