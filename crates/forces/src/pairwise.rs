@@ -14,6 +14,18 @@ const ROW_CHUNK: usize = 512;
 pub struct PairForces {
     force: [Vec<f64>; 3],
     virial: Vec<f64>,
+    packed: Vec<Packed>,
+}
+
+/// One particle's position, velocity, id and species in one cache line, so that the geometry pass touches one
+/// line per neighbour instead of one per array.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Packed {
+    x: [f64; 3],
+    v: [f64; 3],
+    id: u32,
+    species: u16,
 }
 
 impl PairForces {
@@ -78,6 +90,19 @@ impl PairForces {
         let (_, nbrs) = list.raw_rows();
         let rows = list.slot_rows();
         let codes = list.shift_codes();
+        self.packed.resize(p.len(), Packed::default());
+        self.packed.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, out)| {
+            for (local, q) in out.iter_mut().enumerate() {
+                let i = c * ROW_CHUNK + local;
+                *q = Packed {
+                    x: [p.pos[0][i], p.pos[1][i], p.pos[2][i]],
+                    v: [vel[0][i], vel[1][i], vel[2][i]],
+                    id: p.id[i],
+                    species: p.species[i],
+                };
+            }
+        });
+        let packed = &self.packed;
         let [fx, fy, fz] = &mut self.force;
         fx.par_chunks_mut(SLOT_CHUNK)
             .zip(fy.par_chunks_mut(SLOT_CHUNK))
@@ -90,8 +115,7 @@ impl PairForces {
                     g.gather(
                         typed,
                         list,
-                        p,
-                        vel,
+                        packed,
                         &rows[range.clone()],
                         &nbrs[range.clone()],
                         &codes[range],
@@ -164,8 +188,7 @@ impl Geometry {
         &mut self,
         typed: Option<&PairTable>,
         list: &NeighborList,
-        p: &Particles,
-        vel: &[Vec<f64>; 3],
+        packed: &[Packed],
         rows: &[u32],
         nbrs: &[u32],
         codes: &[u8],
@@ -177,15 +200,7 @@ impl Geometry {
         self.counter.resize(m, 0);
         self.pair_type.resize(m, 0);
         let shifts = list.shift_table();
-        let [x, y, z] = &p.pos;
-        let [vx, vy, vz] = vel;
-        let (id, species) = (&p.id, &p.species);
-        let n = p.len();
-        assert!(
-            [x, y, z, vx, vy, vz].iter().all(|v| v.len() == n)
-                && id.len() == n
-                && species.len() == n
-        );
+        let n = packed.len();
         let (nbrs, codes) = (&nbrs[..m], &codes[..m]);
         let (dxs, dys, dzs) = (&mut self.dx[..m], &mut self.dy[..m], &mut self.dz[..m]);
         let dots = &mut self.dot[..m];
@@ -193,31 +208,22 @@ impl Geometry {
         for k in 0..m {
             let (i, j) = (rows[k] as usize, nbrs[k] as usize);
             assert!(i < n && j < n);
-            // SAFETY: i, j < n, the length of every per-particle array (asserted above); the neighbour list
-            // builds codes below 27, the length of the shift table. Without the per-load checks this pass,
-            // which is memory-bound, takes about half the instructions.
-            let g = |v: &Vec<f64>, i: usize| unsafe { *v.get_unchecked(i) };
-            let s = unsafe { shifts.get_unchecked(codes[k] as usize) };
-            let dx = g(x, i) - g(x, j) + s[0];
-            let dy = g(y, i) - g(y, j) + s[1];
-            let dz = g(z, i) - g(z, j) + s[2];
+            // SAFETY: i, j < n = packed.len() (asserted above); the neighbour list builds codes below 27, the
+            // length of the shift table. Without the per-load checks this memory-bound pass takes about half the
+            // instructions.
+            let (a, b, s) = unsafe {
+                (packed.get_unchecked(i), packed.get_unchecked(j), shifts.get_unchecked(codes[k] as usize))
+            };
+            let dx = a.x[0] - b.x[0] + s[0];
+            let dy = a.x[1] - b.x[1] + s[1];
+            let dz = a.x[2] - b.x[2] + s[2];
             dxs[k] = dx;
             dys[k] = dy;
             dzs[k] = dz;
-            dots[k] = dx * (g(vx, i) - g(vx, j))
-                + dy * (g(vy, i) - g(vy, j))
-                + dz * (g(vz, i) - g(vz, j));
-            let (idi, idj, si, sj) = unsafe {
-                (
-                    *id.get_unchecked(i),
-                    *id.get_unchecked(j),
-                    *species.get_unchecked(i),
-                    *species.get_unchecked(j),
-                )
-            };
-            counters[k] = PairNoise::counter(idi, idj);
+            dots[k] = dx * (a.v[0] - b.v[0]) + dy * (a.v[1] - b.v[1]) + dz * (a.v[2] - b.v[2]);
+            counters[k] = PairNoise::counter(a.id, b.id);
             if let Some(table) = typed {
-                types[k] = table.pair_type(si, sj);
+                types[k] = table.pair_type(a.species, b.species);
             }
         }
     }
