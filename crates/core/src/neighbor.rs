@@ -219,22 +219,43 @@ impl NeighborList {
                 (counts, nbrs, codes, rows_of)
             })
             .collect();
-        self.start.clear();
-        self.start.reserve(n + 1);
-        self.start.push(0);
-        self.neighbors.clear();
-        self.shift_code.clear();
-        self.slot_row.clear();
-        let mut total = 0u32;
-        for (counts, nbrs, codes, rows_of) in &rows {
+        // Concatenate the chunks' rows: offsets first, then every chunk copies into its own part in parallel.
+        let totals: Vec<usize> = rows.iter().map(|r| r.1.len()).collect();
+        let slots: usize = totals.iter().sum();
+        self.start.resize(n + 1, 0);
+        self.neighbors.resize(slots, 0);
+        self.shift_code.resize(slots, 0);
+        self.slot_row.resize(slots, 0);
+        let mut base = 0u32;
+        self.start[0] = 0;
+        let mut i = 0;
+        for (counts, ..) in &rows {
             for &c in counts {
-                total += c;
-                self.start.push(total);
+                base += c;
+                i += 1;
+                self.start[i] = base;
             }
-            self.neighbors.extend_from_slice(nbrs);
-            self.shift_code.extend_from_slice(codes);
-            self.slot_row.extend_from_slice(rows_of);
         }
+        let mut parts = Vec::with_capacity(rows.len());
+        let (mut nb, mut co, mut ro) = (
+            &mut self.neighbors[..],
+            &mut self.shift_code[..],
+            &mut self.slot_row[..],
+        );
+        for &t in &totals {
+            let (a, rest_nb) = nb.split_at_mut(t);
+            let (b, rest_co) = co.split_at_mut(t);
+            let (c, rest_ro) = ro.split_at_mut(t);
+            parts.push((a, b, c));
+            (nb, co, ro) = (rest_nb, rest_co, rest_ro);
+        }
+        parts.into_par_iter().zip(rows.par_iter()).for_each(
+            |((a, b, c), (_, nbrs, codes, rows_of))| {
+                a.copy_from_slice(nbrs);
+                b.copy_from_slice(codes);
+                c.copy_from_slice(rows_of);
+            },
+        );
         self.transpose(n);
         for a in 0..3 {
             self.reference[a].clone_from(&p.pos[a]);

@@ -62,8 +62,14 @@ impl Particles {
     }
 }
 
-fn permute_vec<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-    let permuted: Vec<T> = order.iter().map(|&k| v[k as usize]).collect();
+fn permute_vec<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
+    use rayon::prelude::*;
+    // Each slot is written from its own source index, so the parallel result is the sequential one.
+    let permuted: Vec<T> = order
+        .par_iter()
+        .with_min_len(4096)
+        .map(|&k| v[k as usize])
+        .collect();
     *v = permuted;
 }
 

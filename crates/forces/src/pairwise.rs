@@ -91,17 +91,20 @@ impl PairForces {
         let rows = list.slot_rows();
         let codes = list.shift_codes();
         self.packed.resize(p.len(), Packed::default());
-        self.packed.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, out)| {
-            for (local, q) in out.iter_mut().enumerate() {
-                let i = c * ROW_CHUNK + local;
-                *q = Packed {
-                    x: [p.pos[0][i], p.pos[1][i], p.pos[2][i]],
-                    v: [vel[0][i], vel[1][i], vel[2][i]],
-                    id: p.id[i],
-                    species: p.species[i],
-                };
-            }
-        });
+        self.packed
+            .par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (local, q) in out.iter_mut().enumerate() {
+                    let i = c * ROW_CHUNK + local;
+                    *q = Packed {
+                        x: [p.pos[0][i], p.pos[1][i], p.pos[2][i]],
+                        v: [vel[0][i], vel[1][i], vel[2][i]],
+                        id: p.id[i],
+                        species: p.species[i],
+                    };
+                }
+            });
         let packed = &self.packed;
         let [fx, fy, fz] = &mut self.force;
         fx.par_chunks_mut(SLOT_CHUNK)
@@ -212,7 +215,11 @@ impl Geometry {
             // length of the shift table. Without the per-load checks this memory-bound pass takes about half the
             // instructions.
             let (a, b, s) = unsafe {
-                (packed.get_unchecked(i), packed.get_unchecked(j), shifts.get_unchecked(codes[k] as usize))
+                (
+                    packed.get_unchecked(i),
+                    packed.get_unchecked(j),
+                    shifts.get_unchecked(codes[k] as usize),
+                )
             };
             let dx = a.x[0] - b.x[0] + s[0];
             let dy = a.x[1] - b.x[1] + s[1];
