@@ -172,11 +172,11 @@ impl Engine {
     fn predict(&mut self, dt: f64) {
         let p = &self.particles;
         let c = (self.lambda - 0.5) * dt;
+        if c == 0.0 {
+            // λ = ½: the prediction is the half-kicked velocity itself, which the force pass reads directly.
+            return;
+        }
         for a in 0..3 {
-            if c == 0.0 {
-                self.predicted[a].clone_from(&p.vel[a]);
-                continue;
-            }
             let inv_mass = &self.inv_mass;
             self.predicted[a].resize(p.len(), 0.0);
             self.predicted[a]
@@ -195,11 +195,16 @@ impl Engine {
     fn compute_forces(&mut self, clock: &mut Lap) {
         let noise = PairNoise::for_step(self.seed, self.step);
         let inv_sqrt_dt = 1.0 / self.dt.sqrt();
+        let predicted = if self.lambda == 0.5 {
+            &self.particles.vel
+        } else {
+            &self.predicted
+        };
         self.pair_forces.compute(
             &self.pairs,
             &self.list,
             &self.particles,
-            &self.predicted,
+            predicted,
             noise,
             inv_sqrt_dt,
         );
