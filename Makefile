@@ -18,7 +18,7 @@ $(BIN): $(SOURCES)
 
 build: $(BIN) ## build the plugflow binary (release)
 
-test: ## unit, integration and physics-validation tests (release; ~5 min on 2 cores after the build)
+test: ## unit, integration and physics-validation tests (release; ~2.5 min on 2 cores after a ~1 min build)
 	$(CARGO) test --release --locked --workspace
 
 validate: ## the physics validation alone, with its numbers printed
