@@ -249,9 +249,13 @@ impl Scene {
     /// As [`Scene::load`], from text; `path` only names the source in messages.
     pub fn from_toml(text: &str, path: &Path, overrides: &[String]) -> Result<Self, SimError> {
         let text = apply_overrides(text, path, overrides)?;
-        let file: SceneFile = toml::from_str(&text).map_err(|e| SimError::Parse {
-            file: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+        let file: SceneFile = toml::from_str(&text).map_err(|e| {
+            let mut message = e.to_string().trim_end().to_string();
+            if !overrides.is_empty() {
+                // Line numbers then refer to the file with the overrides written in, which the message says.
+                message += &format!("\n(in the scene with --set {} applied)", overrides.join(", --set "));
+            }
+            SimError::Parse { file: path.to_path_buf(), message }
         })?;
         Self::validate(file, text, path)
     }
