@@ -46,9 +46,9 @@ impl PairForces {
     /// Computes every pair force once. `vel` holds the velocities the dissipative force sees (the integrator's
     /// prediction), `noise` the step's random numbers and `inv_sqrt_dt` = Δt^(−1/2).
     ///
-    /// Each chunk of pair slots takes two passes. The first gathers each pair's geometry (separation, r², r·v_ij,
-    /// noise counter, pair type) from the particle arrays into contiguous scratch arrays; it is the only pass with
-    /// indirect loads. The second evaluates the interaction on those arrays with no indirection and no
+    /// Each chunk of pair slots takes two passes. The first gathers each pair's geometry (separation, r·v_ij,
+    /// noise counter and, where species differ, pair type) from a packed copy of the particles into contiguous
+    /// scratch arrays; it is the only pass with indirect loads. The second evaluates the interaction on those arrays with no indirection and no
     /// data-dependent branch (a slot beyond the pair's range is computed like any other and its force selected to
     /// zero), a loop the compiler vectorises. Every slot's result depends only on its own pair, so any split of the
     /// work gives the same bits.

@@ -65,17 +65,11 @@ impl PairTable {
         a as u32 * self.species as u32 + b as u32
     }
 
-    /// The entry of a pair type, inert where none is declared.
+    /// The entry of a pair type; inert (zero force, never in range) where none is declared, so that kernels need
+    /// no branch on the lookup.
     #[inline(always)]
     pub fn entry_of_type(&self, t: u32) -> PairEntry {
         self.entries[t as usize].unwrap_or(INERT)
-    }
-
-    /// The entry for species `a` and `b`, or an inert one (zero force, never in range) where none is declared,
-    /// so that kernels need no branch on the lookup.
-    #[inline(always)]
-    pub fn entry_or_inert(&self, a: u16, b: u16) -> PairEntry {
-        self.get(a, b).copied().unwrap_or(INERT)
     }
 
     /// The entry when the table has a single species (so exactly one possible pair), for the kernels' fast path.
