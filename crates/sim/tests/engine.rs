@@ -85,12 +85,14 @@ fn a_constant_body_force_adds_exactly_its_impulse() {
 }
 
 #[test]
-fn one_and_two_threads_give_the_bit_identical_trajectory() {
+fn one_two_and_three_threads_give_the_bit_identical_trajectory() {
     let s = scene(&["run.steps=200"]);
     let one = run(&s, 1);
     let two = run(&s, 2);
     assert_eq!(one.state_sha256(), two.state_sha256());
     assert_eq!(one.thermo(), two.thermo());
+    // An odd count splits the chunks differently again (and oversubscribes a 2-core machine, which is fine).
+    assert_eq!(one.state_sha256(), run(&s, 3).state_sha256());
     // And the hash is sensitive: another seed gives another state.
     let other = run(&scene(&["run.steps=200", "seed=8"]), 2);
     assert_ne!(one.state_sha256(), other.state_sha256());
