@@ -9,15 +9,21 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// The `.toml` files directly in `dir`, sorted so that failures come in a stable order.
+fn toml_files(dir: &Path) -> Vec<PathBuf> {
+    let entries = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    let mut files: Vec<PathBuf> = entries
+        .map(|entry| entry.expect("directory entry").path())
+        .filter(|path| path.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
 #[test]
 fn bad_scenes_are_rejected_with_the_expected_message() {
-    let dir = repo().join("tests/fixtures/bad-scenes");
     let mut checked = 0;
-    for entry in std::fs::read_dir(&dir).expect("fixture directory") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_none_or(|e| e != "toml") {
-            continue;
-        }
+    for path in toml_files(&repo().join("tests/fixtures/bad-scenes")) {
         let text = std::fs::read_to_string(&path).expect("fixture");
         let expected = text
             .lines()
@@ -48,16 +54,11 @@ fn bad_scenes_are_rejected_with_the_expected_message() {
 
 #[test]
 fn example_scenes_load() {
-    let dir = repo().join("pipelines/scenes");
-    let mut n = 0;
-    for entry in std::fs::read_dir(&dir).expect("scene directory") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            Scene::load(&path, &[]).unwrap_or_else(|e| panic!("{e}"));
-            n += 1;
-        }
+    let scenes = toml_files(&repo().join("pipelines/scenes"));
+    for path in &scenes {
+        Scene::load(path, &[]).unwrap_or_else(|e| panic!("{e}"));
     }
-    assert!(n >= 2);
+    assert!(scenes.len() >= 2);
 }
 
 #[test]
