@@ -25,7 +25,10 @@ pub struct Engine {
     pairs: PairTable,
     list: NeighborList,
     pair_forces: PairForces,
+    /// The velocities the dissipative force sees when λ ≠ ½ (`predicts`); at λ = ½ they are the half-kicked
+    /// velocities themselves and the force pass reads `particles.vel`.
     predicted: [Vec<f64>; 3],
+    predicts: bool,
     body: BodyForce,
     lambda: f64,
     dt: f64,
@@ -86,6 +89,7 @@ impl Engine {
             list,
             pair_forces: PairForces::new(),
             predicted: Default::default(),
+            predicts: lambda != 0.5,
             body: scene.body.clone(),
             lambda,
             dt: scene.dt,
@@ -96,7 +100,9 @@ impl Engine {
         };
         engine.list.build(&engine.simbox, &mut engine.particles);
         // Forces at the start use the current velocities as the prediction.
-        engine.predicted = engine.particles.vel.clone();
+        if engine.predicts {
+            engine.predicted = engine.particles.vel.clone();
+        }
         engine.compute_forces(&mut Lap::start());
         engine.timers = PhaseTimers::default();
         Ok(engine)
@@ -171,11 +177,10 @@ impl Engine {
     /// ṽ = v + (λ − ½)·Δt·a: the velocity after the first half kick, moved on to λ·Δt.
     fn predict(&mut self, dt: f64) {
         let p = &self.particles;
-        let c = (self.lambda - 0.5) * dt;
-        if c == 0.0 {
-            // λ = ½: the prediction is the half-kicked velocity itself, which the force pass reads directly.
+        if !self.predicts {
             return;
         }
+        let c = (self.lambda - 0.5) * dt;
         for a in 0..3 {
             let inv_mass = &self.inv_mass;
             self.predicted[a].resize(p.len(), 0.0);
@@ -195,10 +200,10 @@ impl Engine {
     fn compute_forces(&mut self, clock: &mut Lap) {
         let noise = PairNoise::for_step(self.seed, self.step);
         let inv_sqrt_dt = 1.0 / self.dt.sqrt();
-        let predicted = if self.lambda == 0.5 {
-            &self.particles.vel
-        } else {
+        let predicted = if self.predicts {
             &self.predicted
+        } else {
+            &self.particles.vel
         };
         self.pair_forces.compute(
             &self.pairs,
