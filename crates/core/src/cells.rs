@@ -7,7 +7,6 @@ use crate::{AXES, GeometryError, Particles, SimBox};
 #[derive(Clone, Debug)]
 pub struct CellGrid {
     n: [usize; 3],
-    forward: Vec<[(usize, u8); 13]>,
     /// Per cell, its own cell and 13 forward neighbours merged into runs of consecutive cell indices that share
     /// an image code: `runs[run_start[c]..run_start[c + 1]]`, the cell itself opening the first run.
     run_start: Vec<u32>,
@@ -70,16 +69,14 @@ impl CellGrid {
         let inv_size = [0, 1, 2].map(|a| n[a] as f64 / l[a]);
         let mut grid = Self {
             n,
-            forward: Vec::new(),
             run_start: Vec::new(),
             runs: Vec::new(),
             inv_size,
             cell_start: Vec::new(),
         };
-        grid.forward = (0..grid.len()).map(|c| grid.compute_forward(c)).collect();
         grid.run_start.push(0);
         for c in 0..grid.len() {
-            let mut cells: Vec<(usize, u8)> = grid.forward[c].to_vec();
+            let mut cells: Vec<(usize, u8)> = grid.forward_neighbors(c).to_vec();
             cells.push((c, CENTRE));
             cells.sort_unstable();
             let first = grid.runs.len();
@@ -182,13 +179,9 @@ impl CellGrid {
     }
 
     /// The cell's 13 forward neighbours, with periodic wrap-around, each with the image code of the shift that
-    /// brings a particle of the neighbour cell next to this one (see `NeighborList::shift`).
-    #[inline]
-    pub fn forward_neighbors(&self, cell: usize) -> &[(usize, u8); 13] {
-        &self.forward[cell]
-    }
-
-    fn compute_forward(&self, cell: usize) -> [(usize, u8); 13] {
+    /// brings a particle of the neighbour cell next to this one (see `NeighborList::shift`). The pair search uses
+    /// them merged into [`CellGrid::runs`], made once when the grid is.
+    pub fn forward_neighbors(&self, cell: usize) -> [(usize, u8); 13] {
         let [nx, ny, nz] = self.n.map(|v| v as i32);
         let iz = cell as i32 % nz;
         let iy = (cell as i32 / nz) % ny;

@@ -33,11 +33,6 @@ impl PairForces {
         Self::default()
     }
 
-    /// The force on i from j at pair slot `k`, from the last [`PairForces::compute`].
-    pub fn slot_force(&self, k: usize) -> [f64; 3] {
-        [self.force[0][k], self.force[1][k], self.force[2][k]]
-    }
-
     /// Σ over pairs of r_ij·F_ij (trace of the configurational virial), summed in slot order.
     pub fn virial(&self) -> f64 {
         self.virial.iter().sum()

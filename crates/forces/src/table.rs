@@ -54,11 +54,6 @@ impl PairTable {
         self.entries[b * self.species + a] = Some(entry);
     }
 
-    #[inline(always)]
-    pub fn get(&self, a: u16, b: u16) -> Option<&PairEntry> {
-        self.entries[a as usize * self.species + b as usize].as_ref()
-    }
-
     /// The pair type of species `a` and `b`: an index for [`PairTable::entry_of_type`].
     #[inline(always)]
     pub fn pair_type(&self, a: u16, b: u16) -> u32 {

@@ -253,9 +253,15 @@ impl Scene {
             let mut message = e.to_string().trim_end().to_string();
             if !overrides.is_empty() {
                 // Line numbers then refer to the file with the overrides written in, which the message says.
-                message += &format!("\n(in the scene with --set {} applied)", overrides.join(", --set "));
+                message += &format!(
+                    "\n(in the scene with --set {} applied)",
+                    overrides.join(", --set ")
+                );
             }
-            SimError::Parse { file: path.to_path_buf(), message }
+            SimError::Parse {
+                file: path.to_path_buf(),
+                message,
+            }
         })?;
         Self::validate(file, text, path)
     }
