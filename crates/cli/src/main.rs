@@ -11,6 +11,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use plugflow_sim::profile::SlabProfile;
+use plugflow_sim::run::{is_sample_step, run_with};
 use plugflow_sim::{Engine, Scene};
 
 #[derive(Parser)]
@@ -109,13 +111,32 @@ fn run(cli: Cli) -> Result<()> {
             let mut dir = rundir::RunDir::create(&out, &scene)?;
             let outcome = pool.install(|| -> Result<_> {
                 let mut engine = Engine::new(&scene)?;
+                let first = engine.step_count();
+                let mut profile = scene.walls.as_ref().map(|_| {
+                    SlabProfile::new(
+                        scene.simbox.lengths(),
+                        scene.output.profile_bin_width,
+                        scene.species.len(),
+                    )
+                });
                 let mut observer = progress::Reporter::new(&mut dir, scene.steps, quiet);
-                let summary = plugflow_sim::run::run(&mut engine, &scene, &mut observer);
+                let summary = run_with(&mut engine, &scene, &mut observer, &mut |e| {
+                    if let Some(profile) = &mut profile
+                        && is_sample_step(&scene, first, e.step_count())
+                    {
+                        profile.sample(e.particles());
+                    }
+                });
                 observer.finish();
-                Ok(summary?)
+                Ok((summary?, profile))
             });
             let summary = match outcome {
-                Ok(summary) => summary,
+                Ok((summary, profile)) => {
+                    if let Some(profile) = profile {
+                        dir.write_profile(&scene, &profile)?;
+                    }
+                    summary
+                }
                 Err(e) => {
                     // What was recorded (scene.toml, thermo.csv up to the failing step) stays; error.txt says why.
                     dir.write_error(&format!("{e:#}"))?;
@@ -140,6 +161,12 @@ fn run(cli: Cli) -> Result<()> {
                     summary.pressure_mean,
                     summary.pressure_stderr
                 );
+                for sp in summary.species.iter().filter(|s| s.bounce_backs > 0) {
+                    eprintln!(
+                        "{}: {} bounce-backs ({:.2e} per particle-step)",
+                        sp.name, sp.bounce_backs, sp.bounce_backs_per_particle_step
+                    );
+                }
                 eprintln!("wrote {}", out.display());
             }
             Ok(())
@@ -166,8 +193,31 @@ fn describe(scene: &Scene) -> String {
     );
     for sp in &scene.species {
         s += &format!(
-            "species {}: {} particles, mass {}, radius {}\n",
-            sp.name, sp.count, sp.mass, sp.radius
+            "species {}: {} particles{}, mass {}, radius {}\n",
+            sp.name,
+            sp.count,
+            if sp.frozen {
+                " (frozen wall points, expected)"
+            } else {
+                ""
+            },
+            sp.mass,
+            sp.radius
+        );
+    }
+    if let Some(w) = &scene.walls {
+        let c = &w.channel;
+        s += &format!(
+            "walls: {}, amplitude {}, wavelength {}, thickness {}; channel from y = {} to {} at the troughs, \
+             narrowest gap {}, free volume {}\n",
+            c.topology.name(),
+            c.amplitude,
+            c.wavelength,
+            c.thickness,
+            c.thickness,
+            c.ly - c.thickness,
+            c.narrowest_gap(),
+            scene.free_volume()
         );
     }
     s += &format!(

@@ -61,6 +61,14 @@ impl Observer for Reporter<'_> {
             .map_err(|e| format!("writing thermo.csv: {e}"))
     }
 
+    fn warn(&mut self, message: &str) {
+        // Warnings are shown even with --quiet: they are about the validity of the results.
+        match &self.bar {
+            Some(bar) => bar.println(format!("warning: {message}")),
+            None => eprintln!("warning: {message}"),
+        }
+    }
+
     fn progress(&mut self, done: u64, total: u64) {
         if let Some(bar) = &self.bar {
             bar.set_position(done);

@@ -7,12 +7,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use plugflow_sim::Scene;
+use plugflow_sim::profile::SlabProfile;
 use plugflow_sim::run::RunSummary;
 use plugflow_sim::thermo::ThermoSample;
 
 pub struct RunDir {
     dir: PathBuf,
     thermo: BufWriter<File>,
+    bounce_columns: bool,
 }
 
 impl RunDir {
@@ -20,27 +22,42 @@ impl RunDir {
     pub fn create(dir: &Path, scene: &Scene) -> Result<Self> {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         // A stale outcome from an earlier run in the same directory must not be mistaken for this run's.
-        for stale in ["summary.json", "error.txt"] {
+        for stale in ["summary.json", "error.txt", "profile.csv"] {
             let _ = fs::remove_file(dir.join(stale));
         }
         write_atomic(&dir.join("scene.toml"), scene.text.as_bytes())?;
         let path = dir.join("thermo.csv");
         let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut thermo = BufWriter::new(file);
-        writeln!(thermo, "step,time,kT,pressure,px,py,pz")?;
+        write!(thermo, "step,time,kT,pressure,px,py,pz")?;
+        // Cumulative bounce-backs per species, for scenes that have walls to bounce from.
+        let bounce_columns = scene.walls.is_some();
+        if bounce_columns {
+            for sp in &scene.species {
+                write!(thermo, ",bounce_{}", sp.name)?;
+            }
+        }
+        writeln!(thermo)?;
         Ok(Self {
             dir: dir.to_path_buf(),
             thermo,
+            bounce_columns,
         })
     }
 
     pub fn append_thermo(&mut self, s: &ThermoSample) -> std::io::Result<()> {
         let [px, py, pz] = s.momentum;
-        writeln!(
+        write!(
             self.thermo,
             "{},{},{},{},{:e},{:e},{:e}",
             s.step, s.time, s.kt, s.pressure, px, py, pz
         )?;
+        if self.bounce_columns {
+            for b in &s.bounce_backs {
+                write!(self.thermo, ",{b}")?;
+            }
+        }
+        writeln!(self.thermo)?;
         // Rows are rare (every thermo_interval steps); flushing each keeps the series on disk if the run dies.
         self.thermo.flush()
     }
@@ -52,6 +69,28 @@ impl RunDir {
             &self.dir.join("error.txt"),
             format!("{message}\n").as_bytes(),
         )
+    }
+
+    /// Writes the slab profile of every mobile species as `profile.csv`.
+    pub fn write_profile(&mut self, scene: &Scene, profile: &SlabProfile) -> Result<()> {
+        let mut text = format!(
+            "# {} samples; bins of {} r_c along y over the whole x-z cross-section\n\
+             species,y,density,vx,vy,vz,kT\n",
+            profile.samples(),
+            scene.output.profile_bin_width
+        );
+        for (k, sp) in scene.species.iter().enumerate() {
+            if sp.frozen {
+                continue;
+            }
+            for r in profile.rows(k, sp.mass) {
+                text += &format!(
+                    "{},{},{},{},{},{},{}\n",
+                    sp.name, r.y, r.density, r.v[0], r.v[1], r.v[2], r.kt
+                );
+            }
+        }
+        write_atomic(&self.dir.join("profile.csv"), text.as_bytes())
     }
 
     pub fn write_summary(&mut self, summary: &RunSummary) -> Result<()> {

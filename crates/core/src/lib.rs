@@ -6,6 +6,8 @@
 //! - [`Particles`]: the particle state as a structure of arrays (ids, species, positions, velocities, forces).
 //!   Particles are kept sorted by cell so that neighbours sit close in memory; the stable particle `id` is what
 //!   the outside world (noise keys, output files, hashes) sees.
+//! - [`channel::Channel`]: the two (planar or rough) wall surfaces bounding a channel along y, with exact
+//!   nearest-surface-point queries for bounce-back, wall generation and colloid–wall forces.
 //! - [`CellGrid`] and [`NeighborList`]: a cell list that bins particles and a Verlet half list with a skin,
 //!   rebuilt when some particle has moved more than half the skin since the last build. The half list stores each
 //!   pair once, plus the transposed ("incoming") index, so that a force pass can compute each pair once and a
@@ -15,6 +17,7 @@
 //! whether it must be rebuilt after each drift, and hands both to the force kernels of `plugflow-forces`.
 
 mod cells;
+pub mod channel;
 mod neighbor;
 mod particles;
 mod simbox;

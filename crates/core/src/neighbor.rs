@@ -33,6 +33,8 @@ pub struct NeighborList {
     incoming: Vec<u32>,
     reference: [Vec<f64>; 3],
     builds: u64,
+    /// Per species, whether its particles are frozen; pairs of two frozen particles are left out of the list.
+    frozen_species: Vec<bool>,
 }
 
 impl NeighborList {
@@ -56,7 +58,15 @@ impl NeighborList {
             incoming: Vec::new(),
             reference: Default::default(),
             builds: 0,
+            frozen_species: Vec::new(),
         })
+    }
+
+    /// Leaves pairs of two particles of frozen species (`frozen[s]` for species `s`) out of the list: wall
+    /// points never move, so the forces between them would be computed only to be thrown away.
+    pub fn exclude_frozen_pairs(&mut self, frozen: Vec<bool>) {
+        self.frozen_species = frozen;
+        self.builds = 0;
     }
 
     pub fn cutoff(&self) -> f64 {
@@ -164,6 +174,15 @@ impl NeighborList {
                 cell_of[i] = c as u32;
             }
         }
+        let frozen: Vec<bool> = if self.frozen_species.iter().any(|&f| f) {
+            p.species
+                .iter()
+                .map(|&s| self.frozen_species[s as usize])
+                .collect()
+        } else {
+            vec![false; n]
+        };
+        let frozen = &frozen;
         let [x, y, z] = &p.pos;
         #[allow(clippy::type_complexity)]
         let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n)
@@ -178,6 +197,7 @@ impl NeighborList {
                     let before = nbrs.len();
                     let c = cell_of[i] as usize;
                     let (xi, yi, zi) = (x[i], y[i], z[i]);
+                    let frozen_i = frozen[i];
                     // Branch-free compaction: every candidate is written, and the cursor advances only for those
                     // within reach. About a quarter are, so a branch here would be mispredicted constantly.
                     let runs = grid.runs(c);
@@ -208,7 +228,13 @@ impl NeighborList {
                                 *out.get_unchecked_mut(found) = (first + t) as u32;
                                 *out_codes.get_unchecked_mut(found) = code;
                             }
-                            found += (dx * dx + dy * dy + dz * dz < reach2) as usize;
+                            let near = dx * dx + dy * dy + dz * dz < reach2;
+                            // A loop-invariant test: the compiler keeps a mask-free loop for mobile rows.
+                            found += if frozen_i {
+                                near & !frozen[first + t]
+                            } else {
+                                near
+                            } as usize;
                         }
                     }
                     nbrs.truncate(before + found);

@@ -54,6 +54,11 @@ impl PairTable {
         self.entries[b * self.species + a] = Some(entry);
     }
 
+    /// The declared interaction between species `a` and `b`, if any.
+    pub fn entry(&self, a: usize, b: usize) -> Option<PairEntry> {
+        self.entries[a * self.species + b]
+    }
+
     /// The pair type of species `a` and `b`: an index for [`PairTable::entry_of_type`].
     #[inline(always)]
     pub fn pair_type(&self, a: u16, b: u16) -> u32 {

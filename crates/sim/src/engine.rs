@@ -7,6 +7,7 @@ use crate::body::BodyForce;
 use crate::integrator::Integrator;
 use crate::scene::{Scene, Species};
 use crate::thermo::ThermoSample;
+use crate::walls::{self, BounceBack};
 use crate::{SimError, init};
 
 /// Particles per parallel task of the integrator loops (fixed: the split must not depend on the thread count).
@@ -30,6 +31,12 @@ pub struct Engine {
     predicted: [Vec<f64>; 3],
     predicts: bool,
     body: BodyForce,
+    /// Present when the scene has walls.
+    bounce: Option<BounceBack>,
+    /// Bounce-backs so far, per species.
+    bounce_counts: Vec<u64>,
+    /// Particles that are integrated (all but the frozen wall points): the temperature's degrees of freedom.
+    mobile: usize,
     lambda: f64,
     dt: f64,
     seed: u64,
@@ -46,6 +53,8 @@ pub struct PhaseTimers {
     pub pair_forces: f64,
     pub gather: f64,
     pub body_force: f64,
+    /// Bounce-back at the walls.
+    pub walls: f64,
 }
 
 /// A stopwatch whose `lap` returns the seconds since the previous lap.
@@ -65,9 +74,16 @@ impl Lap {
 }
 
 impl Engine {
-    /// An engine with the scene's random initial configuration.
+    /// An engine with the scene's initial configuration: for a periodic box, particles at random; with walls,
+    /// the frozen wall points (see [`walls::generate_points`]) and the mobile particles at random in the channel.
     pub fn new(scene: &Scene) -> Result<Self, SimError> {
-        let particles = init::random_fill(&scene.simbox, &scene.species, scene.kt, scene.seed);
+        let particles = match &scene.walls {
+            None => init::random_fill(&scene.simbox, &scene.species, scene.kt, scene.seed),
+            Some(w) => {
+                let points = walls::generate_points(scene, w)?;
+                init::channel_fill(scene, w, &points)
+            }
+        };
         Self::with_particles(scene, particles, 0)
     }
 
@@ -78,12 +94,28 @@ impl Engine {
         step: u64,
     ) -> Result<Self, SimError> {
         let geometry = |e| SimError::Geometry(e, scene.path.clone());
-        let list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin)
+        let mut list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin)
             .map_err(geometry)?;
+        let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
+        list.exclude_frozen_pairs(frozen.clone());
         let Integrator::GrootWarren { lambda } = scene.integrator;
+        let bounce = scene
+            .walls
+            .as_ref()
+            .map(|w| BounceBack::new(w.channel, frozen.iter().map(|f| !f).collect()));
+        let mobile = particles
+            .species
+            .iter()
+            .filter(|&&s| !frozen[s as usize])
+            .count();
         let mut engine = Self {
             simbox: scene.simbox,
-            inv_mass: scene.species.iter().map(|s| 1.0 / s.mass).collect(),
+            // A frozen point has infinite mass: the integrator's loops leave it where it is, at rest.
+            inv_mass: scene
+                .species
+                .iter()
+                .map(|s| if s.frozen { 0.0 } else { 1.0 / s.mass })
+                .collect(),
             species: scene.species.clone(),
             pairs: scene.pairs.clone(),
             list,
@@ -91,6 +123,9 @@ impl Engine {
             predicted: Default::default(),
             predicts: lambda != 0.5,
             body: scene.body.clone(),
+            bounce,
+            bounce_counts: vec![0; scene.species.len()],
+            mobile,
             lambda,
             dt: scene.dt,
             seed: scene.seed,
@@ -133,6 +168,11 @@ impl Engine {
         let dt = self.dt;
         let mut clock = Lap::start();
         self.drift(dt);
+        self.timers.integrate += clock.lap();
+        if let Some(bounce) = &self.bounce {
+            bounce.apply(&mut self.particles, dt, &mut self.bounce_counts);
+            self.timers.walls += clock.lap();
+        }
         let rebuild = self.list.needs_rebuild(&self.particles);
         self.timers.integrate += clock.lap();
         if rebuild {
@@ -145,6 +185,21 @@ impl Engine {
         self.compute_forces(&mut clock);
         self.kick(dt);
         self.timers.integrate += clock.lap();
+    }
+
+    /// Bounce-backs so far, per species (in scene order).
+    pub fn bounce_backs(&self) -> &[u64] {
+        &self.bounce_counts
+    }
+
+    /// The number of integrated (not frozen) particles.
+    pub fn mobile_count(&self) -> usize {
+        self.mobile
+    }
+
+    /// The channel, when the scene has walls.
+    pub fn channel(&self) -> Option<&plugflow_core::channel::Channel> {
+        self.bounce.as_ref().map(|b| b.channel())
     }
 
     /// Wall time spent in each phase of the steps so far.
@@ -252,13 +307,14 @@ impl Engine {
             momentum[1] += m * vy;
             momentum[2] += m * vz;
         }
-        let dof = (3 * p.len() - 3) as f64;
+        let dof = (3 * self.mobile - 3) as f64;
         ThermoSample {
             step: self.step,
             time: self.step as f64 * self.dt,
             kt: twice_kinetic / dof,
             pressure: (twice_kinetic + self.pair_forces.virial()) / (3.0 * self.simbox.volume()),
             momentum,
+            bounce_backs: self.bounce_counts.clone(),
         }
     }
 

@@ -10,12 +10,23 @@ use crate::{Engine, PhaseTimers, Scene, SimError};
 /// A temperature above this multiple of the thermostat's is a run-away, not a fluctuation.
 const RUNAWAY_FACTOR: f64 = 10.0;
 
+/// Bounce-backs per step, per particle of the near-wall layer (the species' mean density × both walls' projected
+/// area × one r_c), above which a run is warned that its time step is probably too large.
+///
+/// Thermal particles cross a surface at a steady rate per unit time, so the count per step grows like Δt: the
+/// standard channel fluid bounces 0.0145 per near-wall particle per step at Δt = 0.01 (1.45·Δt from Δt = 0.005
+/// to 0.06, docs/validation.md "Walls"). The warning fires at Δt ≈ 0.035 for it, where the fluid's own
+/// temperature is already 2–3 % high; a species held off the walls by its forces (colloids) bounces far less.
+pub const BOUNCE_WARNING_RATE: f64 = 0.05;
+
 /// What the run loop tells the outside world while it runs.
 pub trait Observer {
     /// A row of the thermo time series, every `output.thermo_interval` steps and at the first and last step.
     fn thermo(&mut self, sample: &ThermoSample) -> Result<(), String>;
     /// Called after every step with the number done and the total.
     fn progress(&mut self, _done: u64, _total: u64) {}
+    /// Something the user should know that does not stop the run (it is also kept in the summary).
+    fn warn(&mut self, _message: &str) {}
 }
 
 /// An observer that keeps nothing.
@@ -32,6 +43,14 @@ impl Observer for Quiet {
 pub struct RunSummary {
     pub title: String,
     pub particles: usize,
+    /// Particles integrated (all but the frozen wall points).
+    pub mobile_particles: usize,
+    /// Per species: particles and bounce-backs at the walls.
+    pub species: Vec<SpeciesSummary>,
+    /// The volume the mobile species fill (the channel between the surfaces, or the box), in r_c³.
+    pub free_volume: f64,
+    /// Warnings raised during the run (frequent bounce-backs, ...).
+    pub warnings: Vec<String>,
     pub steps: u64,
     pub dt: f64,
     pub threads: usize,
@@ -55,6 +74,25 @@ pub struct RunSummary {
     pub neighbor_pairs_per_particle: f64,
     /// Wall time per phase of the step over the whole run.
     pub phase_seconds: PhaseTimers,
+}
+
+/// One species' part in a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpeciesSummary {
+    pub name: String,
+    pub particles: usize,
+    pub frozen: bool,
+    pub bounce_backs: u64,
+    /// Bounce-backs per particle per step over the run (see [`BOUNCE_WARNING_RATE`]).
+    pub bounce_backs_per_particle_step: f64,
+}
+
+/// True when `step` (counted from the engine's start) is one whose state enters the run's means: a multiple of
+/// `output.sample_interval` after the equilibration part of a run that started at `first`.
+pub fn is_sample_step(scene: &Scene, first: u64, step: u64) -> bool {
+    let out = &scene.output;
+    let equilibrated = first + (out.equilibration_fraction * scene.steps as f64).ceil() as u64;
+    step.is_multiple_of(out.sample_interval) && step > equilibrated
 }
 
 /// Runs `scene.steps` steps of `engine`. Means are taken over samples every `output.sample_interval` steps after
@@ -88,19 +126,41 @@ pub fn run_with(
             message,
         })
     };
-    emit(observer, &engine.thermo())?;
+    let counts = species_counts(engine, scene.species.len());
+    let near_wall = near_wall_counts(scene, &counts);
+    let mut warnings = Vec::new();
+    let mut warned = vec![false; scene.species.len()];
+    let mut last_row = engine.thermo();
+    emit(observer, &last_row)?;
     let started = Instant::now();
     let mut equilibrated_at = None;
     for _ in 0..steps {
         engine.step();
         let step = engine.step_count();
-        let sampled = step.is_multiple_of(out.sample_interval) && step > equilibrated;
+        let sampled = is_sample_step(scene, first, step);
         let reported = step.is_multiple_of(out.thermo_interval) || step == last;
         if sampled || reported {
             let s = engine.thermo();
             // The row goes out before the stability check, so a failing run's last row shows what went wrong.
             if reported {
                 emit(observer, &s)?;
+                for (k, sp) in scene.species.iter().enumerate() {
+                    let bounced = s.bounce_backs[k] - last_row.bounce_backs[k];
+                    let rate =
+                        bounced as f64 / (near_wall[k] * (s.step - last_row.step).max(1) as f64);
+                    if rate > BOUNCE_WARNING_RATE && !warned[k] {
+                        warned[k] = true;
+                        let message = format!(
+                            "step {}: {rate:.3} bounce-backs per near-wall {} particle per step (warning above \
+                             {BOUNCE_WARNING_RATE}): particles cross the wall surfaces often, which usually \
+                             means the time step is too large; reduce run.dt",
+                            s.step, sp.name
+                        );
+                        observer.warn(&message);
+                        warnings.push(message);
+                    }
+                }
+                last_row = s.clone();
             }
             check_stable(engine, &s, scene.kt)?;
             if sampled {
@@ -127,9 +187,27 @@ pub fn run_with(
     };
     let t = block_estimate(&kts, out.blocks);
     let p = block_estimate(&pressures, out.blocks);
+    let bounces = engine.bounce_backs();
+    let species = scene
+        .species
+        .iter()
+        .enumerate()
+        .map(|(k, sp)| SpeciesSummary {
+            name: sp.name.clone(),
+            particles: counts[k],
+            frozen: sp.frozen,
+            bounce_backs: bounces[k],
+            bounce_backs_per_particle_step: bounces[k] as f64
+                / (counts[k].max(1) as f64 * steps as f64),
+        })
+        .collect();
     Ok(RunSummary {
         title: scene.file.title.clone(),
         particles: n,
+        mobile_particles: engine.mobile_count(),
+        species,
+        free_volume: scene.free_volume(),
+        warnings,
         steps,
         dt: engine.dt(),
         threads: rayon::current_num_threads(),
@@ -149,6 +227,23 @@ pub fn run_with(
         neighbor_pairs_per_particle: engine.neighbor_list().pairs() as f64 / n as f64,
         phase_seconds: engine.timers(),
     })
+}
+
+/// Per species, the particles expected within one r_c of a surface (see [`BOUNCE_WARNING_RATE`]).
+fn near_wall_counts(scene: &Scene, counts: &[usize]) -> Vec<f64> {
+    let [lx, _, lz] = scene.simbox.lengths();
+    counts
+        .iter()
+        .map(|&n| (n as f64 / scene.free_volume() * 2.0 * lx * lz).max(1e-300))
+        .collect()
+}
+
+fn species_counts(engine: &Engine, species: usize) -> Vec<usize> {
+    let mut counts = vec![0; species];
+    for &s in &engine.particles().species {
+        counts[s as usize] += 1;
+    }
+    counts
 }
 
 fn check_stable(engine: &Engine, s: &ThermoSample, kt: f64) -> Result<(), SimError> {

@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use plugflow_core::SimBox;
+use plugflow_core::channel::{Channel, Topology};
 use plugflow_forces::{PairTable, pair::Dpd};
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +43,15 @@ fn default_equilibration() -> f64 {
 fn default_blocks() -> usize {
     10
 }
+fn default_profile_bin_width() -> f64 {
+    0.5
+}
+fn default_wall_thickness() -> f64 {
+    1.0
+}
+fn default_structure_steps() -> u64 {
+    1000
+}
 
 /// The scene as written in TOML.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -69,7 +79,55 @@ pub struct SceneFile {
     #[serde(default)]
     pub body_force: Option<BodyForceSection>,
     #[serde(default)]
+    pub walls: Option<WallsSection>,
+    #[serde(default)]
     pub output: OutputSection,
+}
+
+/// The surface shapes of MODEL.md "Walls and channel" (Fig. 2 of the paper).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum TopologyName {
+    Planar,
+    Sinusoid,
+    Sawtooth,
+    Square,
+}
+
+impl From<TopologyName> for Topology {
+    fn from(t: TopologyName) -> Self {
+        match t {
+            TopologyName::Planar => Topology::Planar,
+            TopologyName::Sinusoid => Topology::Sinusoid,
+            TopologyName::Sawtooth => Topology::Sawtooth,
+            TopologyName::Square => Topology::Square,
+        }
+    }
+}
+
+/// Two walls of frozen points bounding the channel along y (MODEL.md "Walls and channel").
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WallsSection {
+    /// The species the wall points belong to; it must be declared with a `number_density` (the density of the
+    /// frozen points) and is never integrated.
+    pub species: String,
+    pub topology: TopologyName,
+    /// Ridge height A above the troughs, in r_c (0 for planar).
+    #[serde(default)]
+    pub amplitude: f64,
+    /// Wavelength λ along x, in r_c; L_x must be a whole number of wavelengths. Not used by planar walls.
+    #[serde(default)]
+    pub wavelength: Option<f64>,
+    /// Wall thickness t_w behind the surface, in r_c: the troughs sit at y = t_w and y = L_y − t_w.
+    #[serde(default = "default_wall_thickness")]
+    pub thickness: f64,
+    /// The channel height between the trough surfaces, L_y − 2·t_w, if the scene wants it checked.
+    #[serde(default)]
+    pub height: Option<f64>,
+    /// Steps of the DPD fluid run whose configuration the frozen points are cut from.
+    #[serde(default = "default_structure_steps")]
+    pub structure_steps: u64,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -184,6 +242,9 @@ pub struct OutputSection {
     /// Number of blocks for the block-averaged standard errors.
     #[serde(default = "default_blocks")]
     pub blocks: usize,
+    /// Width of the y bins of the run-time profile (`profile.csv`, written for scenes with walls), in r_c.
+    #[serde(default = "default_profile_bin_width")]
+    pub profile_bin_width: f64,
 }
 
 impl Default for OutputSection {
@@ -193,6 +254,7 @@ impl Default for OutputSection {
             sample_interval: default_sample_interval(),
             equilibration_fraction: default_equilibration(),
             blocks: default_blocks(),
+            profile_bin_width: default_profile_bin_width(),
         }
     }
 }
@@ -203,7 +265,26 @@ pub struct Species {
     pub name: String,
     pub mass: f64,
     pub radius: f64,
+    /// For mobile species, the number placed. For the wall species, the expected number (density × wall
+    /// volume); the generator cuts the points from a fluid configuration, so the actual number differs by a few.
     pub count: u64,
+    /// Wall points: never integrated, velocity zero.
+    pub frozen: bool,
+    /// Number density, where the scene gave one.
+    pub number_density: Option<f64>,
+}
+
+/// The walls after validation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Walls {
+    pub channel: Channel,
+    /// Index of the wall species.
+    pub species: usize,
+    pub density: f64,
+    pub structure_steps: u64,
+    /// The range of the longest interaction of a wall point: points deeper than this behind the surface
+    /// interact with nothing and are not generated.
+    pub reach: f64,
 }
 
 /// Output settings after validation.
@@ -213,6 +294,7 @@ pub struct OutputSettings {
     pub sample_interval: u64,
     pub equilibration_fraction: f64,
     pub blocks: usize,
+    pub profile_bin_width: f64,
 }
 
 /// A validated scene: everything the engine needs, with counts and tables derived.
@@ -233,6 +315,7 @@ pub struct Scene {
     pub species: Vec<Species>,
     pub pairs: PairTable,
     pub body: BodyForce,
+    pub walls: Option<Walls>,
     pub output: OutputSettings,
 }
 
@@ -266,9 +349,14 @@ impl Scene {
         Self::validate(file, text, path)
     }
 
-    /// The number of particles of all species.
+    /// The number of particles of all species (for walls, the expected number of points).
     pub fn particle_count(&self) -> u64 {
         self.species.iter().map(|s| s.count).sum()
+    }
+
+    /// The volume the mobile species fill: the channel between the surfaces, or the whole box without walls.
+    pub fn free_volume(&self) -> f64 {
+        free_volume(&self.simbox, self.walls.as_ref().map(|w| &w.channel))
     }
 
     fn validate(file: SceneFile, text: String, path: &Path) -> Result<Self, SimError> {
@@ -314,6 +402,13 @@ impl Scene {
             ));
         }
 
+        let channel = match &file.walls {
+            None => None,
+            Some(w) => Some(validate_channel(w, &simbox, &bad)?),
+        };
+        let wall_name = file.walls.as_ref().map(|w| w.species.as_str());
+        let free = free_volume(&simbox, channel.as_ref());
+
         if file.species.is_empty() {
             return Err(bad("species", "at least one species is needed".into()));
         }
@@ -336,10 +431,22 @@ impl Scene {
                     "finite-size species (colloids) are not implemented yet; only point particles (radius 0)".into(),
                 ));
             }
+            let frozen = wall_name == Some(s.name.as_str());
             let count = match (s.number_density, s.count) {
                 (Some(n), None) => {
                     positive(&key("number_density"), n)?;
-                    (n * simbox.volume()).round() as u64
+                    match (&channel, frozen) {
+                        (Some(c), true) => (n * wall_volume(c, simbox.lengths())).round() as u64,
+                        _ => (n * free).round() as u64,
+                    }
+                }
+                (None, Some(_)) if frozen => {
+                    return Err(bad(
+                        &key("count"),
+                        "the wall species is placed by the wall generator: give its number_density (3 in \
+                         MODEL.md), not a count"
+                            .into(),
+                    ));
                 }
                 (None, Some(c)) => c,
                 _ => {
@@ -360,12 +467,20 @@ impl Scene {
                 mass,
                 radius: s.radius,
                 count,
+                frozen,
+                number_density: s.number_density,
             });
         }
-        if species.iter().map(|s| s.count).sum::<u64>() < 2 {
+        if species
+            .iter()
+            .filter(|s| !s.frozen)
+            .map(|s| s.count)
+            .sum::<u64>()
+            < 2
+        {
             return Err(bad(
                 "species",
-                "the scene has fewer than two particles".into(),
+                "the scene has fewer than two mobile particles".into(),
             ));
         }
         let index = |key: &str, name: &str| {
@@ -411,6 +526,16 @@ impl Scene {
                         ));
                     }
                     let cutoff = positive(&key("cutoff"), *cutoff)?;
+                    if species[si].frozen && species[sj].frozen {
+                        return Err(bad(
+                            &key("species"),
+                            format!(
+                                "{} – {}: wall points are frozen, so a force between two of them never acts; \
+                                 remove this pair",
+                                names[0], names[1]
+                            ),
+                        ));
+                    }
                     let offset = species[si].radius + species[sj].radius;
                     pairs.set_dpd(si, sj, Dpd::new(*a, *gamma, kt, cutoff), offset);
                 }
@@ -437,7 +562,16 @@ impl Scene {
                         ));
                     }
                     for n in names {
-                        m[index("body_force.species", n)?] = true;
+                        let k = index("body_force.species", n)?;
+                        if species[k].frozen {
+                            return Err(bad(
+                                "body_force.species",
+                                format!(
+                                    "\"{n}\" is the frozen wall species; a force on it does nothing"
+                                ),
+                            ));
+                        }
+                        m[k] = true;
                     }
                     Ok(m)
                 };
@@ -461,6 +595,14 @@ impl Scene {
                         if !g.is_finite() {
                             return Err(bad("body_force.g", format!("must be finite, got {g}")));
                         }
+                        if channel.is_some() {
+                            return Err(bad(
+                                "body_force.kind",
+                                "reverse-Poiseuille flow needs a fully periodic box; between walls use \
+                                 kind = \"constant\""
+                                    .into(),
+                            ));
+                        }
                         BodyForce::ReversePoiseuille {
                             g: *g,
                             half_height: 0.5 * simbox.lengths()[1],
@@ -470,6 +612,44 @@ impl Scene {
                     }
                 }
             }
+        };
+
+        let walls = match (&file.walls, channel) {
+            (Some(w), Some(channel)) => {
+                let k = index("walls.species", &w.species)?;
+                if species[k].radius != 0.0 {
+                    return Err(bad(
+                        "walls.species",
+                        format!(
+                            "wall points are point particles; \"{}\" has a radius",
+                            w.species
+                        ),
+                    ));
+                }
+                // A point of species s at its closest (its radius from the surface) reaches `cutoff` behind it.
+                let reach = (0..species.len())
+                    .filter_map(|s| pairs.entry(k, s))
+                    .map(|e| e.dpd.cutoff)
+                    .fold(0.0, f64::max);
+                if channel.thickness < reach {
+                    return Err(bad(
+                        "walls.thickness",
+                        format!(
+                            "{} is thinner than the range of the wall interactions ({reach} r_c): particles \
+                             near the surface would feel the empty space behind the wall",
+                            channel.thickness
+                        ),
+                    ));
+                }
+                Some(Walls {
+                    channel,
+                    species: k,
+                    density: species[k].number_density.unwrap_or_default(),
+                    structure_steps: w.structure_steps,
+                    reach,
+                })
+            }
+            _ => None,
         };
 
         let o = &file.output;
@@ -496,7 +676,15 @@ impl Scene {
                 ),
             ));
         }
+        let width = o.profile_bin_width;
+        if !(width.is_finite() && width > 0.0 && width <= simbox.lengths()[1]) {
+            return Err(bad(
+                "output.profile_bin_width",
+                format!("must be positive and at most L_y, got {width}"),
+            ));
+        }
         let output = OutputSettings {
+            profile_bin_width: width,
             thermo_interval: o.thermo_interval,
             sample_interval: o.sample_interval,
             equilibration_fraction: o.equilibration_fraction,
@@ -517,9 +705,155 @@ impl Scene {
             species,
             pairs,
             body,
+            walls,
             output,
         })
     }
+}
+
+/// Checks the geometry of a `[walls]` section against the box.
+fn validate_channel(
+    w: &WallsSection,
+    simbox: &SimBox,
+    bad: &dyn Fn(&str, String) -> SimError,
+) -> Result<Channel, SimError> {
+    let [lx, ly, _] = simbox.lengths();
+    let t = w.thickness;
+    if !(t.is_finite() && t > 0.0) {
+        return Err(bad(
+            "walls.thickness",
+            format!("must be positive and finite, got {t}"),
+        ));
+    }
+    let topology = Topology::from(w.topology);
+    let (amplitude, wavelength) = if topology == Topology::Planar {
+        if w.amplitude != 0.0 {
+            return Err(bad(
+                "walls.amplitude",
+                format!(
+                    "planar walls have no ridges, got amplitude {}; choose a rough topology or remove it",
+                    w.amplitude
+                ),
+            ));
+        }
+        if w.wavelength.is_some() {
+            return Err(bad(
+                "walls.wavelength",
+                "planar walls have no wavelength; remove it".into(),
+            ));
+        }
+        (0.0, lx)
+    } else {
+        let a = w.amplitude;
+        if !(a.is_finite() && a > 0.0) {
+            return Err(bad(
+                "walls.amplitude",
+                format!(
+                    "{} walls need a positive ridge height, got {a}",
+                    topology.name()
+                ),
+            ));
+        }
+        let Some(l) = w.wavelength else {
+            return Err(bad(
+                "walls.wavelength",
+                format!("{} walls need a wavelength", topology.name()),
+            ));
+        };
+        if !(l.is_finite() && l > 0.0) {
+            return Err(bad(
+                "walls.wavelength",
+                format!("must be positive and finite, got {l}"),
+            ));
+        }
+        let periods = lx / l;
+        if (periods - periods.round()).abs() > 1e-9 * periods.max(1.0) || periods.round() < 1.0 {
+            return Err(bad(
+                "walls.wavelength",
+                format!(
+                    "L_x = {lx} is {periods:.4} wavelengths of {l}: the surface does not tile the periodic box; \
+                     make L_x a whole number of wavelengths (e.g. {})",
+                    periods.round().max(1.0) * l
+                ),
+            ));
+        }
+        (a, l)
+    };
+    if let Some(h) = w.height {
+        let actual = ly - 2.0 * t;
+        if (h - actual).abs() > 1e-9 * actual.abs().max(1.0) {
+            return Err(bad(
+                "walls.height",
+                format!(
+                    "the box gives a channel of L_y − 2·t_w = {actual} between the troughs, not {h}; set \
+                     box.lengths[1] = {}",
+                    h + 2.0 * t
+                ),
+            ));
+        }
+    }
+    let channel = Channel {
+        topology,
+        amplitude,
+        wavelength,
+        thickness: t,
+        ly,
+    };
+    let gap = channel.narrowest_gap();
+    if gap < 1.0 {
+        return Err(bad(
+            "walls.amplitude",
+            format!(
+                "the ridges reach y = {} and y = {}, leaving a gap of {gap:.3} r_c: the channel is closed \
+                 (at least one cutoff is needed); lower the amplitude or the thickness, or raise L_y",
+                channel.ridge_top(),
+                ly - channel.ridge_top()
+            ),
+        ));
+    }
+    if w.structure_steps == 0 {
+        return Err(bad(
+            "walls.structure_steps",
+            "must be at least 1: the wall points are cut from an equilibrated fluid".into(),
+        ));
+    }
+    Ok(channel)
+}
+
+/// The volume the mobile species fill: the channel between the surfaces, or the whole box.
+pub fn free_volume(simbox: &SimBox, channel: Option<&Channel>) -> f64 {
+    let [lx, ly, lz] = simbox.lengths();
+    match channel {
+        None => lx * ly * lz,
+        Some(c) => lx * lz * c.mean_gap(),
+    }
+}
+
+/// The volume of the two walls as generated: the points behind each surface within t_w of it. Integrated on
+/// a grid (cells of 0.01 r_c across one wavelength), exact for planar walls.
+pub fn wall_volume(c: &Channel, lengths: [f64; 3]) -> f64 {
+    let [lx, _, lz] = lengths;
+    if c.topology == Topology::Planar {
+        return 2.0 * c.thickness * lx * lz;
+    }
+    let h = 0.01;
+    let (nx, ny) = (
+        (c.wavelength / h).ceil() as usize,
+        (c.ridge_top() / h).ceil() as usize,
+    );
+    let (hx, hy) = (c.wavelength / nx as f64, c.ridge_top() / ny as f64);
+    let mut cells = 0usize;
+    for i in 0..nx {
+        let x = (i as f64 + 0.5) * hx;
+        let surface = c.lower_surface(x);
+        for j in 0..ny {
+            let y = (j as f64 + 0.5) * hy;
+            if y < surface && c.nearest_on_lower(x, y).distance <= c.thickness {
+                cells += 1;
+            }
+        }
+    }
+    2.0 * cells as f64 * hx * hy * (lx / c.wavelength) * lz
 }
 
 /// Applies `key.path=value` assignments to the TOML document. Path segments name tables or, as numbers, entries

@@ -1,14 +1,16 @@
 //! Thermodynamic observables and their statistics.
 //!
 //! Conventions follow LAMMPS so that the two codes can be compared number for number:
-//! - kT = Σ m v² / (3N − 3): the three degrees of freedom of the conserved total momentum are removed;
+//! - kT = Σ m v² / (3N − 3) over the N mobile particles (frozen wall points have none): the three degrees of
+//!   freedom of the total momentum are removed, as LAMMPS does (walls do not conserve momentum, but keeping the
+//!   convention keeps the numbers comparable; the difference is 3 in 3N);
 //! - p = (Σ m v² + Σ_pairs r_ij·F_ij) / (3V), the virial of all pair forces (conservative, dissipative and
 //!   random), in the laboratory frame; body forces do not enter the virial.
 
 use serde::Serialize;
 
 /// One row of the thermo time series.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ThermoSample {
     pub step: u64,
     pub time: f64,
@@ -16,6 +18,8 @@ pub struct ThermoSample {
     pub kt: f64,
     pub pressure: f64,
     pub momentum: [f64; 3],
+    /// Bounce-backs since the start of the run, per species in scene order (zeros without walls).
+    pub bounce_backs: Vec<u64>,
 }
 
 /// Mean and block-averaged standard error of a series.

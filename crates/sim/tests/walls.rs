@@ -1,0 +1,189 @@
+//! Walls: the generated frozen points fill exactly the band behind each surface at the requested density, never
+//! move, and bounce-back keeps every mobile particle in the channel at every step, for every topology.
+
+use plugflow_core::channel::Channel;
+use plugflow_sim::{Engine, Scene};
+
+/// A small channel with a strong body force and a large time step, so that particles hit the walls hard and
+/// often: 10 × 12 × 6 (two wavelengths of 5 along x), A = 2, walls of t_w = 1.
+const CHANNEL: &str = r#"
+seed = 11
+[box]
+lengths = [10.0, 12.0, 6.0]
+[run]
+dt = 0.02
+steps = 600
+[[species]]
+name = "fluid"
+mass = 1.0
+number_density = 3.0
+[[species]]
+name = "wall"
+mass = 1.0
+number_density = 3.0
+[[pairs]]
+kind = "dpd"
+species = ["fluid", "fluid"]
+a = 25.0
+gamma = 4.5
+[[pairs]]
+kind = "dpd"
+species = ["fluid", "wall"]
+a = 9.01
+gamma = 4.5
+[walls]
+species = "wall"
+topology = "sinusoid"
+amplitude = 2.0
+wavelength = 5.0
+structure_steps = 300
+[body_force]
+kind = "constant"
+force = [0.3, 0.0, 0.0]
+species = ["fluid"]
+"#;
+
+fn scene(topology: &str) -> Scene {
+    let mut sets = vec![format!("walls.topology={topology}")];
+    if topology == "planar" {
+        sets.push("walls.amplitude=0".into());
+        // toml_edit cannot delete a key through --set; the planar scene is written without a wavelength.
+        let text = CHANNEL.replace("wavelength = 5.0\n", "");
+        return Scene::from_toml(&text, "channel.toml".as_ref(), &sets).expect("scene");
+    }
+    Scene::from_toml(CHANNEL, "channel.toml".as_ref(), &sets).expect("scene")
+}
+
+const TOPOLOGIES: [&str; 4] = ["planar", "sinusoid", "sawtooth", "square"];
+
+fn channel(engine: &Engine) -> Channel {
+    *engine.channel().expect("the scene has walls")
+}
+
+#[test]
+fn wall_points_fill_the_band_behind_each_surface_at_the_wall_density() {
+    for topology in TOPOLOGIES {
+        let s = scene(topology);
+        let e = Engine::new(&s).expect("engine");
+        let c = channel(&e);
+        let p = e.particles();
+        let wall = s.walls.as_ref().expect("walls").species as u16;
+        let mut n = 0;
+        for i in 0..p.len() {
+            if p.species[i] != wall {
+                continue;
+            }
+            n += 1;
+            let (x, y) = (p.pos[0][i], p.pos[1][i]);
+            assert!(
+                !c.in_channel(x, y),
+                "{topology}: wall point in the channel at ({x}, {y})"
+            );
+            let d = c.nearest(x, y).distance;
+            assert!(
+                d <= c.thickness + 1e-12,
+                "{topology}: wall point {d} behind the surface"
+            );
+            assert_eq!([p.vel[0][i], p.vel[1][i], p.vel[2][i]], [0.0; 3]);
+        }
+        // The points are a piece of an incompressible fluid: their number is the density times the band's
+        // volume to within a few per cent (Poisson counting alone would allow ±√N ≈ ±5 % here).
+        let expected = s.species[1].count as f64;
+        let rel = (n as f64 - expected).abs() / expected;
+        eprintln!("{topology}: {n} wall points, {expected} expected");
+        assert!(
+            rel < 0.05,
+            "{topology}: {n} wall points, {expected} expected"
+        );
+    }
+}
+
+#[test]
+fn no_mobile_particle_ever_ends_a_step_inside_a_wall() {
+    for topology in TOPOLOGIES {
+        let s = scene(topology);
+        let mut e = Engine::new(&s).expect("engine");
+        let c = channel(&e);
+        let walls: Vec<[f64; 3]> = wall_points(&e);
+        for step in 1..=s.steps {
+            e.step();
+            let p = e.particles();
+            for i in 0..p.len() {
+                if p.species[i] == 0 {
+                    let (x, y) = (p.pos[0][i], p.pos[1][i]);
+                    assert!(
+                        c.in_channel(x, y),
+                        "{topology}, step {step}: particle {} at ({x}, {y}) is inside a wall",
+                        p.id[i]
+                    );
+                }
+            }
+        }
+        assert_eq!(wall_points(&e), walls, "{topology}: wall points moved");
+        let bounced = e.bounce_backs()[0];
+        eprintln!("{topology}: {bounced} bounce-backs");
+        // The test is only meaningful if particles did cross: with F_D = 0.3 and Δt = 0.02 thousands do.
+        assert!(bounced > 1000, "{topology}: only {bounced} bounce-backs");
+        assert_eq!(e.bounce_backs()[1], 0);
+        assert!(e.find_non_finite().is_none());
+    }
+}
+
+fn wall_points(e: &Engine) -> Vec<[f64; 3]> {
+    let p = e.particles();
+    let mut out: Vec<(u32, [f64; 3])> = (0..p.len())
+        .filter(|&i| p.species[i] == 1)
+        .map(|i| (p.id[i], [p.pos[0][i], p.pos[1][i], p.pos[2][i]]))
+        .collect();
+    out.sort_by_key(|(id, _)| *id);
+    out.into_iter().map(|(_, r)| r).collect()
+}
+
+#[test]
+fn a_particle_driven_into_a_planar_wall_is_mirrored_and_reversed() {
+    use plugflow_core::Particles;
+    use plugflow_core::channel::Topology;
+    use plugflow_sim::walls::BounceBack;
+    let c = Channel {
+        topology: Topology::Planar,
+        amplitude: 0.0,
+        wavelength: 10.0,
+        thickness: 1.0,
+        ly: 12.0,
+    };
+    let b = BounceBack::new(c, vec![true]);
+    let mut p = Particles::default();
+    // Drifted by Δt·v = (0.02, −0.05, 0.01) from (3, 1.03, 2) to (3.02, 0.98, 2.01): 0.02 past the surface.
+    p.push(0, 0, [3.02, 0.98, 2.01], [2.0, -5.0, 1.0]);
+    // Upper wall, crossing at y = 11.
+    p.push(1, 0, [5.0, 11.01, 1.0], [0.0, 3.0, 0.0]);
+    let mut counts = vec![0];
+    b.apply(&mut p, 0.01, &mut counts);
+    assert_eq!(counts, [2]);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+    assert!(close(p.pos[1][0], 1.02), "y = {}", p.pos[1][0]);
+    // The reversed remainder of the path: the crossing is at 3/5 of the step, the last 2/5 run backwards.
+    assert!(close(p.pos[0][0], 3.0 + 0.02 * 0.2) && close(p.pos[2][0], 2.0 + 0.01 * 0.2));
+    assert_eq!([p.vel[0][0], p.vel[1][0], p.vel[2][0]], [-2.0, 5.0, -1.0]);
+    assert!(close(p.pos[1][1], 10.99));
+    assert_eq!(p.vel[1][1], -3.0);
+}
+
+#[test]
+fn walled_runs_are_identical_for_one_and_two_threads() {
+    let s = scene("square");
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let mut e = Engine::new(&s).expect("engine");
+            for _ in 0..200 {
+                e.step();
+            }
+            (e.state_sha256(), e.bounce_backs().to_vec())
+        })
+    };
+    assert_eq!(run(1), run(2));
+}
