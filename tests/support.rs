@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use plugflow_sim::run::{Quiet, RunSummary};
+use plugflow_sim::profile::SlabProfile;
+use plugflow_sim::run::{Quiet, RunSummary, is_sample_step};
 use plugflow_sim::{Engine, Scene};
 
 pub fn repo() -> PathBuf {
@@ -65,4 +66,107 @@ pub fn lammps_reference(dt: f64) -> Reference {
         pressure: f("pressure_mean"),
         pressure_stderr: f("pressure_stderr"),
     }
+}
+
+/// Least-squares polynomial of degree `degree` through the points (x, y): coefficients c with
+/// y ≈ Σ_k c_k x^k, from an SVD of the Vandermonde matrix.
+pub fn polyfit(x: &[f64], y: &[f64], degree: usize) -> Vec<f64> {
+    let a = nalgebra::DMatrix::from_fn(x.len(), degree + 1, |i, k| x[i].powi(k as i32));
+    let b = nalgebra::DVector::from_column_slice(y);
+    let c = a
+        .svd(true, true)
+        .solve(&b, 1e-12)
+        .unwrap_or_else(|e| panic!("least squares: {e}"));
+    c.iter().copied().collect()
+}
+
+/// Mean and standard error of independent estimates (one per block).
+pub fn mean_and_stderr(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let m = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Shear viscosity of the standard fluid from `pipelines/scenes/reverse-poiseuille.toml`, measured once per test
+/// binary (the viscosity validation asserts on it; the channel validation compares with it).
+pub fn reverse_poiseuille_viscosity() -> ViscosityEstimate {
+    static ONCE: std::sync::OnceLock<ViscosityEstimate> = std::sync::OnceLock::new();
+    *ONCE.get_or_init(measure_reverse_poiseuille)
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct ViscosityEstimate {
+    /// From the profile of the whole sampling period.
+    pub eta: f64,
+    /// From the spread of five block estimates.
+    pub stderr: f64,
+}
+
+/// In the lower half of the box the body force is +g, in the upper half −g; the steady profile is
+/// v_x(y) = (ρg / 2η)·y·(d − y) on [0, d] and its mirror image on [d, 2d], d = L_y/2. Folding the halves,
+/// u(y) = [v(y) − v(y + d)] / 2, and fitting u = A·y·(d − y) + B gives η = ρg / (2A).
+fn measure_reverse_poiseuille() -> ViscosityEstimate {
+    let s = scene("reverse-poiseuille.toml", &[]);
+    let ly = s.simbox.lengths()[1];
+    let (rho, g) = (3.0, 0.03);
+    let blocks = profile_blocks(&s, 5, 0.5, &mut |_| {}).blocks;
+    let eta_of = |prof: &SlabProfile| {
+        let rows = prof.rows(0, 1.0);
+        let half = rows.len() / 2;
+        let d = 0.5 * ly;
+        let (q, u): (Vec<f64>, Vec<f64>) = (0..half)
+            .map(|k| {
+                let y = rows[k].y;
+                (y * (d - y), 0.5 * (rows[k].v[0] - rows[k + half].v[0]))
+            })
+            .unzip();
+        rho * g / (2.0 * polyfit(&q, &u, 1)[1])
+    };
+    let per: Vec<f64> = blocks.iter().map(eta_of).collect();
+    let (_, stderr) = mean_and_stderr(&per);
+    let eta = eta_of(&merged(&blocks));
+    eprintln!("reverse Poiseuille: η = {eta:.4} ± {stderr:.4} (blocks {per:.4?})");
+    ViscosityEstimate { eta, stderr }
+}
+
+/// Slab profiles of a run, one per block of its sampling period, and its summary.
+pub struct ProfileBlocks {
+    pub blocks: Vec<SlabProfile>,
+    pub summary: RunSummary,
+}
+
+/// Runs `scene` on two threads, sampling slab profiles of `width` on the run's sample steps into `blocks`
+/// consecutive blocks, and calling `after_step` after every step.
+pub fn profile_blocks(
+    scene: &Scene,
+    blocks: usize,
+    width: f64,
+    after_step: &mut (dyn FnMut(&Engine) + Send),
+) -> ProfileBlocks {
+    let empty = SlabProfile::new(scene.simbox.lengths(), width, scene.species.len());
+    let mut profiles = vec![empty; blocks];
+    let start = (scene.output.equilibration_fraction * scene.steps as f64).ceil() as u64;
+    let per_block = (scene.steps - start).div_ceil(blocks as u64);
+    let summary = run_observed(scene, &mut |e| {
+        let step = e.step_count();
+        if is_sample_step(scene, 0, step) {
+            let b = (((step - start - 1) / per_block) as usize).min(blocks - 1);
+            profiles[b].sample(e.particles());
+        }
+        after_step(e);
+    });
+    ProfileBlocks {
+        blocks: profiles,
+        summary,
+    }
+}
+
+/// The profiles of all blocks as one.
+pub fn merged(blocks: &[SlabProfile]) -> SlabProfile {
+    let mut all = blocks[0].clone();
+    for b in &blocks[1..] {
+        all.merge(b);
+    }
+    all
 }

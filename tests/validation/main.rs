@@ -3,5 +3,6 @@
 //!
 //! New checks go in a new module here, named after the physics.
 
+mod channel;
 mod temperature_and_pressure;
 mod viscosity;

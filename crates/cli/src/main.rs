@@ -1,7 +1,7 @@
 //! # plugflow: the command-line program
 //!
 //! `plugflow simulate SCENE --out DIR` runs a scene and writes its outputs; `plugflow check SCENE` validates a
-//! scene and prints what it would simulate. This is the only crate that uses `anyhow`, formats progress for a
+//! scene and prints what it would simulate; `plugflow draw-walls SCENE --out STEM` draws its wall. This is the only crate that uses `anyhow`, formats progress for a
 //! person, and knows file names of run directories.
 
 mod progress;
@@ -11,6 +11,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use plugflow_report::walls::{SpeciesPoints, WallSlice};
 use plugflow_sim::profile::SlabProfile;
 use plugflow_sim::run::{is_sample_step, run_with};
 use plugflow_sim::{Engine, Scene};
@@ -46,6 +47,21 @@ enum Command {
     Check {
         #[command(flatten)]
         scene: SceneArgs,
+    },
+    /// Draw a slice through a scene's lower wall (points coloured by species, the analytic surface as a line)
+    /// to OUT.png and OUT.svg.
+    DrawWalls {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Output path without extension.
+        #[arg(long)]
+        out: PathBuf,
+        /// Steps to run first, so that the fluid has relaxed against the wall.
+        #[arg(long, default_value_t = 200)]
+        relax: u64,
+        /// Thickness of the slice along z, from z = 0, in r_c.
+        #[arg(long, default_value_t = 1.0)]
+        slice: f64,
     },
 }
 
@@ -94,6 +110,22 @@ fn run(cli: Cli) -> Result<()> {
             print!("{}", describe(&scene));
             Ok(())
         }
+        Command::DrawWalls {
+            scene,
+            out,
+            relax,
+            slice,
+        } => {
+            let scene = scene.load()?;
+            let figure = walls_figure(&scene, relax, slice)?;
+            let written = plugflow_report::save(&figure, &out)?;
+            eprintln!(
+                "wrote {} and {}",
+                written[0].display(),
+                written[1].display()
+            );
+            Ok(())
+        }
         Command::Simulate {
             scene,
             out,
@@ -112,13 +144,11 @@ fn run(cli: Cli) -> Result<()> {
             let outcome = pool.install(|| -> Result<_> {
                 let mut engine = Engine::new(&scene)?;
                 let first = engine.step_count();
-                let mut profile = scene.walls.as_ref().map(|_| {
-                    SlabProfile::new(
-                        scene.simbox.lengths(),
-                        scene.output.profile_bin_width,
-                        scene.species.len(),
-                    )
-                });
+                let mut profile = Some(SlabProfile::new(
+                    scene.simbox.lengths(),
+                    scene.output.profile_bin_width,
+                    scene.species.len(),
+                ));
                 let mut observer = progress::Reporter::new(&mut dir, scene.steps, quiet);
                 let summary = run_with(&mut engine, &scene, &mut observer, &mut |e| {
                     if let Some(profile) = &mut profile
@@ -174,6 +204,61 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// The lower wall of `scene` after `relax` steps, in the slice 0 ≤ z < `slice`.
+fn walls_figure(scene: &Scene, relax: u64, slice: f64) -> Result<WallSlice> {
+    let walls = scene
+        .walls
+        .as_ref()
+        .with_context(|| format!("{} has no [walls] section", scene.path.display()))?;
+    let mut engine = Engine::new(scene)?;
+    for _ in 0..relax {
+        engine.step();
+    }
+    let c = walls.channel;
+    let [lx, _, lz] = scene.simbox.lengths();
+    let top = c.ridge_top() + 3.0;
+    let p = engine.particles();
+    let mut species: Vec<SpeciesPoints> = scene
+        .species
+        .iter()
+        .map(|s| SpeciesPoints {
+            name: s.name.clone(),
+            points: Vec::new(),
+        })
+        .collect();
+    for i in 0..p.len() {
+        let [x, y, z] = [0, 1, 2].map(|a| scene.simbox.wrap(p.pos[a][i], a));
+        if z < slice.min(lz) && y < top {
+            species[p.species[i] as usize].points.push([x, y]);
+        }
+    }
+    // Dense enough that the flanks of sawtooth and square walls come out vertical.
+    let n = 4000;
+    let surface = (0..=n)
+        .map(|k| {
+            let x = lx * k as f64 / n as f64;
+            [x, c.lower_surface(x)]
+        })
+        .collect();
+    Ok(WallSlice {
+        title: format!(
+            "{} wall: A = {}, λ = {}, t_w = {} (slice 0 ≤ z < {slice}, after {relax} steps)",
+            c.topology.name(),
+            c.amplitude,
+            if c.topology == plugflow_core::channel::Topology::Planar {
+                "—".to_string()
+            } else {
+                c.wavelength.to_string()
+            },
+            c.thickness
+        ),
+        species,
+        surfaces: vec![surface],
+        x_range: (0.0, lx),
+        y_range: (0.0, top),
+    })
+}
+
 fn describe(scene: &Scene) -> String {
     let l = scene.simbox.lengths();
     let mut s = format!(
@@ -212,7 +297,11 @@ fn describe(scene: &Scene) -> String {
              narrowest gap {}, free volume {}\n",
             c.topology.name(),
             c.amplitude,
-            c.wavelength,
+            if c.amplitude == 0.0 {
+                "—".to_string()
+            } else {
+                c.wavelength.to_string()
+            },
             c.thickness,
             c.thickness,
             c.ly - c.thickness,

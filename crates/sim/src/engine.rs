@@ -33,8 +33,10 @@ pub struct Engine {
     body: BodyForce,
     /// Present when the scene has walls.
     bounce: Option<BounceBack>,
-    /// Bounce-backs so far, per species.
+    /// Bounce-backs so far, per species, and the momentum they gave the walls.
     bounce_counts: Vec<u64>,
+    wall_impulse: [f64; 3],
+    mass: Vec<f64>,
     /// Particles that are integrated (all but the frozen wall points): the temperature's degrees of freedom.
     mobile: usize,
     lambda: f64,
@@ -125,6 +127,8 @@ impl Engine {
             body: scene.body.clone(),
             bounce,
             bounce_counts: vec![0; scene.species.len()],
+            wall_impulse: [0.0; 3],
+            mass: scene.species.iter().map(|s| s.mass).collect(),
             mobile,
             lambda,
             dt: scene.dt,
@@ -170,7 +174,13 @@ impl Engine {
         self.drift(dt);
         self.timers.integrate += clock.lap();
         if let Some(bounce) = &self.bounce {
-            bounce.apply(&mut self.particles, dt, &mut self.bounce_counts);
+            bounce.apply(
+                &mut self.particles,
+                dt,
+                &self.mass,
+                &mut self.bounce_counts,
+                &mut self.wall_impulse,
+            );
             self.timers.walls += clock.lap();
         }
         let rebuild = self.list.needs_rebuild(&self.particles);
@@ -190,6 +200,12 @@ impl Engine {
     /// Bounce-backs so far, per species (in scene order).
     pub fn bounce_backs(&self) -> &[u64] {
         &self.bounce_counts
+    }
+
+    /// The momentum bounce-backs have given the walls so far (the part of the wall stress that is not a pair
+    /// force; the rest is the force on the wall points).
+    pub fn wall_impulse(&self) -> [f64; 3] {
+        self.wall_impulse
     }
 
     /// The number of integrated (not frozen) particles.

@@ -107,6 +107,25 @@ impl SlabProfile {
             .collect()
     }
 
+    /// Adds the samples of `other` (same bins) to these.
+    pub fn merge(&mut self, other: &SlabProfile) {
+        assert_eq!(
+            (self.bins, self.width, self.species),
+            (other.bins, other.width, other.species),
+            "merging profiles of different bins"
+        );
+        self.samples += other.samples;
+        for s in 0..self.species {
+            for b in 0..self.bins {
+                self.count[s][b] += other.count[s][b];
+                for a in 0..3 {
+                    self.sum_v[s][b][a] += other.sum_v[s][b][a];
+                    self.sum_v2[s][b][a] += other.sum_v2[s][b][a];
+                }
+            }
+        }
+    }
+
     /// The number of species profiled.
     pub fn species(&self) -> usize {
         self.species

@@ -36,7 +36,7 @@ pub fn generate_points(scene: &Scene, walls: &Walls) -> Result<Vec<[f64; 3]>, Si
          [[species]]\nname = \"wall\"\nmass = 1.0\nnumber_density = {n}\n\
          [[pairs]]\nkind = \"dpd\"\nspecies = [\"wall\", \"wall\"]\na = 25.0\ngamma = 4.5\n",
         // A stream of its own, unrelated to the scene's placement and noise.
-        seed = scene.seed ^ 0x5eed_0f_3a11,
+        seed = scene.seed ^ 0x005e_ed0f_3a11,
         kt = scene.kt,
         h2 = 2.0 * half,
         steps = walls.structure_steps,
@@ -92,13 +92,21 @@ impl BounceBack {
     }
 
     /// Applies bounce-back after a drift of `dt` with the (half-kicked) velocities that made it, adding the
-    /// number of particles bounced to `counts[species]`.
+    /// number of particles bounced to `counts[species]` and the momentum they gave the walls (2·m·v each, for
+    /// particle masses `mass[species]`) to `impulse`.
     ///
     /// The particle came from r_old = r − Δt·v, which was in the channel. Its path is followed back to the
     /// surface crossing r_c (bisection on the vertical clearance, which also finds the flank of a square well),
     /// and it is placed where the reversed remainder of the step takes it, 2·r_c − r: the mirror image for a
     /// planar wall. Should that point lie in a wall (a corner of a rough surface), r_old is used instead.
-    pub fn apply(&self, p: &mut Particles, dt: f64, counts: &mut [u64]) {
+    pub fn apply(
+        &self,
+        p: &mut Particles,
+        dt: f64,
+        mass: &[f64],
+        counts: &mut [u64],
+        impulse: &mut [f64; 3],
+    ) {
         let c = &self.channel;
         let (lo, hi) = (c.ridge_top(), c.ly - c.ridge_top());
         for i in 0..p.len() {
@@ -143,6 +151,7 @@ impl BounceBack {
             };
             for a in 0..3 {
                 p.pos[a][i] = put[a];
+                impulse[a] += 2.0 * mass[s] * p.vel[a][i];
                 p.vel[a][i] = -p.vel[a][i];
             }
             counts[s] += 1;
