@@ -18,24 +18,33 @@ $(BIN): $(SOURCES)
 
 build: $(BIN) ## build the plugflow binary (release)
 
-test: ## unit, integration and physics-validation tests (release; ~2.5 min on 2 cores after a ~1 min build)
+test: ## unit, integration and physics-validation tests (release; ~9 min on 2 cores after a ~2 min build)
 	$(CARGO) test --release --locked --workspace
 
 validate: ## the physics validation alone, with its numbers printed
 	$(CARGO) test --release --locked -p plugflow-validation -- --nocapture --test-threads 1
 
-# The main job. At this stage of the project (issue 2) the pipeline is one run of the standard fluid; the
-# analysis and figures come with later issues. Each output depends on its scene and the binary.
+# The main job. At this stage of the project (issues 2 and 3) the pipeline is one run of the standard fluid and a
+# picture of each wall topology; the analysis and the paper's figures come with later issues. Each output depends
+# on its scene and the binary.
+FIGURES := reports/figures
+WALLS := planar sinusoid sawtooth square
 $(RUNS)/fluid/summary.json: $(SCENES)/fluid.toml $(BIN)
 	$(BIN) simulate $< --out $(@D) --steps 2000
 
-figures: $(RUNS)/fluid/summary.json ## run the default pipeline (for now: the standard fluid) and print its summary
-	@echo "plugflow: no figures yet (the analysis and report stages are later issues); summary of $(RUNS)/fluid:"
+$(FIGURES)/walls-planar.png: $(SCENES)/channel-fluid.toml $(BIN)
+	$(BIN) draw-walls $< --out $(basename $@)
+$(FIGURES)/walls-%.png: $(SCENES)/channel-%.toml $(BIN)
+	$(BIN) draw-walls $< --out $(basename $@)
+
+figures: $(RUNS)/fluid/summary.json $(WALLS:%=$(FIGURES)/walls-%.png) ## run the default pipeline and draw its figures
+	@echo "plugflow: the analysis and the paper's figures are later issues; so far, the summary of $(RUNS)/fluid:"
 	@cat $<; echo
+	@echo "and the wall topologies: $(WALLS:%=$(FIGURES)/walls-%.png) (and .svg)"
 
 bench: $(BIN) ## particle-steps/s on the standard fluid, 1 and 2 threads, beside LAMMPS where it can run
 	pipelines/bench/fluid-vs-lammps.sh
 
 clean: ## remove build outputs and generated runs
 	$(CARGO) clean
-	rm -rf $(RUNS) reports/bench
+	rm -rf $(RUNS) reports/bench $(FIGURES)

@@ -146,12 +146,8 @@ pub fn profile_blocks(
 ) -> ProfileBlocks {
     let empty = SlabProfile::new(scene.simbox.lengths(), width, scene.species.len());
     let mut profiles = vec![empty; blocks];
-    let start = (scene.output.equilibration_fraction * scene.steps as f64).ceil() as u64;
-    let per_block = (scene.steps - start).div_ceil(blocks as u64);
     let summary = run_observed(scene, &mut |e| {
-        let step = e.step_count();
-        if is_sample_step(scene, 0, step) {
-            let b = (((step - start - 1) / per_block) as usize).min(blocks - 1);
+        if let Some(b) = sample_block(scene, blocks, e.step_count()) {
             profiles[b].sample(e.particles());
         }
         after_step(e);
@@ -160,6 +156,17 @@ pub fn profile_blocks(
         blocks: profiles,
         summary,
     }
+}
+
+/// For a run of `scene` from step 0: which of `blocks` equal blocks of the sampling period `step` falls in, if it
+/// is a sample step at all.
+pub fn sample_block(scene: &Scene, blocks: usize, step: u64) -> Option<usize> {
+    if !is_sample_step(scene, 0, step) {
+        return None;
+    }
+    let start = (scene.output.equilibration_fraction * scene.steps as f64).ceil() as u64;
+    let per_block = (scene.steps - start).div_ceil(blocks as u64);
+    Some((((step - start - 1) / per_block) as usize).min(blocks - 1))
 }
 
 /// The profiles of all blocks as one.

@@ -22,7 +22,8 @@ use std::sync::OnceLock;
 use plugflow_sim::Scene;
 use plugflow_sim::profile::{ProfileRow, SlabProfile};
 use plugflow_validation::{
-    mean_and_stderr, merged, polyfit, profile_blocks, repo, reverse_poiseuille_viscosity, scene,
+    mean_and_stderr, merged, polyfit, profile_blocks, repo, reverse_poiseuille_viscosity,
+    sample_block, scene,
 };
 
 const BLOCKS: usize = 5;
@@ -86,19 +87,15 @@ fn measure_planar(a_wall: f64) -> PlanarChannel {
     let mut coarse = SlabProfile::new(s.simbox.lengths(), 0.5, s.species.len());
     // Per block and sample step: the pair force on the wall points along x and the bounce-back impulse so far.
     let mut wall_forces: Vec<Vec<(f64, f64)>> = vec![Vec::new(); BLOCKS];
-    let start = (s.output.equilibration_fraction * s.steps as f64).ceil() as u64;
-    let per_block = (s.steps - start).div_ceil(BLOCKS as u64);
     let run = profile_blocks(&s, BLOCKS, WIDTH, &mut |e| {
-        let step = e.step_count();
-        if step > start && step % s.output.sample_interval == 0 {
+        if let Some(b) = sample_block(&s, BLOCKS, e.step_count()) {
             let p = e.particles();
             coarse.sample(p);
             let fx: f64 = (0..p.len())
                 .filter(|&i| p.species[i] == wall)
                 .map(|i| p.force[0][i])
                 .sum();
-            wall_forces[(((step - start - 1) / per_block) as usize).min(BLOCKS - 1)]
-                .push((fx, e.wall_impulse()[0]));
+            wall_forces[b].push((fx, e.wall_impulse()[0]));
         }
     });
     let fluid_count = run.summary.species[0].particles as f64;
@@ -306,18 +303,14 @@ fn rough_walls_carry_less_flux_than_planar_ones() {
     ] {
         let s = scene(name, &sets);
         let lx = s.simbox.lengths()[0];
-        let start = (s.output.equilibration_fraction * s.steps as f64).ceil() as u64;
-        let per_block = (s.steps - start).div_ceil(BLOCKS as u64);
         let mut blocks = vec![(0.0, 0u64); BLOCKS];
         let run = profile_blocks(&s, BLOCKS, 0.5, &mut |e| {
-            let step = e.step_count();
-            if step > start && step % s.output.sample_interval == 0 {
+            if let Some(b) = sample_block(&s, BLOCKS, e.step_count()) {
                 let p = e.particles();
                 let px: f64 = (0..p.len())
                     .filter(|&i| p.species[i] == 0)
                     .map(|i| p.vel[0][i])
                     .sum();
-                let b = (((step - start - 1) / per_block) as usize).min(BLOCKS - 1);
                 blocks[b].0 += px / lx;
                 blocks[b].1 += 1;
             }

@@ -29,6 +29,8 @@ const INERT: PairEntry = PairEntry {
 pub struct PairTable {
     species: usize,
     entries: Vec<Option<PairEntry>>,
+    /// The same entries with undeclared pairs inert, so that a kernel's lookup is a plain load.
+    dense: Vec<PairEntry>,
 }
 
 impl PairTable {
@@ -36,6 +38,7 @@ impl PairTable {
         Self {
             species,
             entries: vec![None; species * species],
+            dense: vec![INERT; species * species],
         }
     }
 
@@ -50,8 +53,10 @@ impl PairTable {
             offset,
             range2: (offset + dpd.cutoff).powi(2),
         };
-        self.entries[a * self.species + b] = Some(entry);
-        self.entries[b * self.species + a] = Some(entry);
+        for t in [a * self.species + b, b * self.species + a] {
+            self.entries[t] = Some(entry);
+            self.dense[t] = entry;
+        }
     }
 
     /// The declared interaction between species `a` and `b`, if any.
@@ -59,17 +64,20 @@ impl PairTable {
         self.entries[a * self.species + b]
     }
 
-    /// The pair type of species `a` and `b`: an index for [`PairTable::entry_of_type`].
+    /// The pair type of species `a` and `b`: an index for [`PairTable::entry_of_type`]. Species beyond the
+    /// table map to its last type rather than out of it, so that a lookup never needs a bounds check.
     #[inline(always)]
     pub fn pair_type(&self, a: u16, b: u16) -> u32 {
-        a as u32 * self.species as u32 + b as u32
+        (a as u32 * self.species as u32 + b as u32).min(self.dense.len() as u32 - 1)
     }
 
-    /// The entry of a pair type; inert (zero force, never in range) where none is declared, so that kernels need
-    /// no branch on the lookup.
+    /// The entry of a pair type (from [`PairTable::pair_type`]); inert (zero force, never in range) where none is
+    /// declared, so that kernels need no branch on the lookup.
     #[inline(always)]
     pub fn entry_of_type(&self, t: u32) -> PairEntry {
-        self.entries[t as usize].unwrap_or(INERT)
+        debug_assert!((t as usize) < self.dense.len());
+        // SAFETY: pair types come from `pair_type`, which clamps them below `dense.len()`.
+        unsafe { *self.dense.get_unchecked(t as usize) }
     }
 
     /// The entry when the table has a single species (so exactly one possible pair), for the kernels' fast path.
