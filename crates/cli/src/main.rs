@@ -6,14 +6,13 @@
 
 mod progress;
 mod rundir;
+mod session;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use plugflow_report::walls::{SpeciesPoints, WallSlice};
-use plugflow_sim::profile::SlabProfile;
-use plugflow_sim::run::{is_sample_step, run_with};
 use plugflow_sim::{Engine, Scene};
 
 #[derive(Parser)]
@@ -29,7 +28,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene and write summary.json, thermo.csv and scene.toml into the output directory.
+    /// Run a scene and write its records (trajectory.mcap, particles.parquet/, thermo), checkpoints, profile and
+    /// summary into the output directory (docs/outputs.md).
     Simulate {
         #[command(flatten)]
         scene: SceneArgs,
@@ -37,6 +37,21 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Number of worker threads (default: all cores). Results are bit-identical for any number.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print no progress.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Continue the run in DIR from its last checkpoint (after a crash, a kill, or to extend it with --steps).
+    /// The result is bit-identical to a run that was never interrupted.
+    Resume {
+        /// The run directory (as given to `simulate --out`).
+        dir: PathBuf,
+        /// Extend the run to this many steps in total (default: the scene's run.steps).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Number of worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
         /// Print no progress.
@@ -133,75 +148,63 @@ fn run(cli: Cli) -> Result<()> {
             quiet,
         } => {
             let scene = scene.load()?;
-            let threads = threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            anyhow::ensure!(threads >= 1, "--threads must be at least 1");
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .context("starting threads")?;
-            let mut dir = rundir::RunDir::create(&out, &scene)?;
-            let outcome = pool.install(|| -> Result<_> {
-                let mut engine = Engine::new(&scene)?;
-                let first = engine.step_count();
-                let mut profile = Some(SlabProfile::new(
-                    scene.simbox.lengths(),
-                    scene.output.profile_bin_width,
-                    scene.species.len(),
-                ));
-                let mut observer = progress::Reporter::new(&mut dir, scene.steps, quiet);
-                let summary = run_with(&mut engine, &scene, &mut observer, &mut |e| {
-                    if let Some(profile) = &mut profile
-                        && is_sample_step(&scene, first, e.step_count())
-                    {
-                        profile.sample(e.particles());
-                    }
-                });
-                observer.finish();
-                Ok((summary?, profile))
-            });
-            let summary = match outcome {
-                Ok((summary, profile)) => {
-                    if let Some(profile) = profile {
-                        dir.write_profile(&scene, &profile)?;
-                    }
-                    summary
-                }
-                Err(e) => {
-                    // What was recorded (scene.toml, thermo.csv up to the failing step) stays; error.txt says why.
-                    dir.write_error(&format!("{e:#}"))?;
-                    return Err(e.context(format!(
-                        "run directory {} keeps the data up to the failure",
-                        out.display()
-                    )));
-                }
-            };
-            dir.write_summary(&summary)?;
-            if !quiet {
-                eprintln!(
-                    "{} particles × {} steps in {:.2} s ({:.3e} particle-steps/s, {} threads): kT = {:.4} ± {:.4}, \
-                     p = {:.3} ± {:.3}",
-                    summary.particles,
-                    summary.steps,
-                    summary.wall_seconds,
-                    summary.particle_steps_per_second,
-                    summary.threads,
-                    summary.temperature_mean,
-                    summary.temperature_stderr,
-                    summary.pressure_mean,
-                    summary.pressure_stderr
-                );
-                for sp in summary.species.iter().filter(|s| s.bounce_backs > 0) {
-                    eprintln!(
-                        "{}: {} bounce-backs ({:.2e} per particle-step)",
-                        sp.name, sp.bounce_backs, sp.bounce_backs_per_particle_step
-                    );
-                }
-                eprintln!("wrote {}", out.display());
-            }
-            Ok(())
+            advance(&scene, &out, threads, quiet, false)
+        }
+        Command::Resume {
+            dir,
+            steps,
+            threads,
+            quiet,
+        } => {
+            let overrides: Vec<String> = steps
+                .map(|s| format!("run.steps={s}"))
+                .into_iter()
+                .collect();
+            let scene = Scene::load(&dir.join("scene.toml"), &overrides)?;
+            advance(&scene, &dir, threads, quiet, true)
         }
     }
+}
+
+/// Runs (or resumes) on a pool of `threads` and prints the outcome.
+fn advance(
+    scene: &Scene,
+    out: &Path,
+    threads: Option<usize>,
+    quiet: bool,
+    resume: bool,
+) -> Result<()> {
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    anyhow::ensure!(threads >= 1, "--threads must be at least 1");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting threads")?;
+    let summary = pool.install(|| session::execute(scene, out, threads, quiet, resume))?;
+    if !quiet {
+        eprintln!(
+            "{} particles × {} steps in {:.2} s ({:.3e} particle-steps/s, {} threads): kT = {:.4} ± {:.4}, \
+             p = {:.3} ± {:.3}",
+            summary.particles,
+            summary.steps,
+            summary.wall_seconds,
+            summary.particle_steps_per_second,
+            summary.threads,
+            summary.temperature_mean,
+            summary.temperature_stderr,
+            summary.pressure_mean,
+            summary.pressure_stderr
+        );
+        for sp in summary.species.iter().filter(|s| s.bounce_backs > 0) {
+            eprintln!(
+                "{}: {} bounce-backs ({:.2e} per particle-step)",
+                sp.name, sp.bounce_backs, sp.bounce_backs_per_particle_step
+            );
+        }
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
 }
 
 /// The lower wall of `scene` after `relax` steps, in the slice 0 ≤ z < `slice`.

@@ -4,13 +4,9 @@ use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use plugflow_sim::run::Observer;
 use plugflow_sim::thermo::ThermoSample;
 
-use crate::rundir::RunDir;
-
-pub struct Reporter<'a> {
-    dir: &'a mut RunDir,
+pub struct Progress {
     bar: Option<ProgressBar>,
     log: bool,
     started: Instant,
@@ -19,8 +15,8 @@ pub struct Reporter<'a> {
     last_kt: f64,
 }
 
-impl<'a> Reporter<'a> {
-    pub fn new(dir: &'a mut RunDir, total: u64, quiet: bool) -> Self {
+impl Progress {
+    pub fn new(total: u64, quiet: bool) -> Self {
         let terminal = std::io::stderr().is_terminal();
         let bar = (!quiet && terminal).then(|| {
             let bar = ProgressBar::new(total);
@@ -33,7 +29,6 @@ impl<'a> Reporter<'a> {
         });
         let now = Instant::now();
         Self {
-            dir,
             bar,
             log: !quiet && !terminal,
             started: now,
@@ -50,18 +45,15 @@ impl<'a> Reporter<'a> {
     }
 }
 
-impl Observer for Reporter<'_> {
-    fn thermo(&mut self, s: &ThermoSample) -> Result<(), String> {
+impl Progress {
+    pub fn thermo(&mut self, s: &ThermoSample) {
         self.last_kt = s.kt;
         if let Some(bar) = &self.bar {
             bar.set_message(format!("kT {:.4} p {:.3}", s.kt, s.pressure));
         }
-        self.dir
-            .append_thermo(s)
-            .map_err(|e| format!("writing thermo.csv: {e}"))
     }
 
-    fn warn(&mut self, message: &str) {
+    pub fn warn(&mut self, message: &str) {
         // Warnings are shown even with --quiet: they are about the validity of the results.
         match &self.bar {
             Some(bar) => bar.println(format!("warning: {message}")),
@@ -69,7 +61,7 @@ impl Observer for Reporter<'_> {
         }
     }
 
-    fn progress(&mut self, done: u64, total: u64) {
+    pub fn progress(&mut self, done: u64, total: u64) {
         if let Some(bar) = &self.bar {
             bar.set_position(done);
         } else if self.log {

@@ -45,6 +45,37 @@ impl RunDir {
         })
     }
 
+    /// Reopens the run directory of a run resumed at `step`: rows of `thermo.csv` after it (written after the
+    /// checkpoint by the run that stopped) are dropped, and new rows are appended.
+    pub fn reopen(dir: &Path, scene: &Scene, step: u64) -> Result<Self> {
+        for stale in ["summary.json", "error.txt"] {
+            let _ = fs::remove_file(dir.join(stale));
+        }
+        let path = dir.join("thermo.csv");
+        let text =
+            fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let mut kept = String::new();
+        for (k, line) in text.lines().enumerate() {
+            let row_step = line.split(',').next().and_then(|f| f.parse::<u64>().ok());
+            // The header, and complete rows up to the checkpoint (a torn last line has no newline after it).
+            if k == 0 || row_step.is_some_and(|s| s <= step) && text.contains(&format!("{line}\n"))
+            {
+                kept += line;
+                kept.push('\n');
+            }
+        }
+        write_atomic(&path, kept.as_bytes())?;
+        let file = fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            thermo: BufWriter::new(file),
+            bounce_columns: scene.walls.is_some(),
+        })
+    }
+
     pub fn append_thermo(&mut self, s: &ThermoSample) -> std::io::Result<()> {
         let [px, py, pz] = s.momentum;
         write!(
@@ -93,9 +124,18 @@ impl RunDir {
         write_atomic(&self.dir.join("profile.csv"), text.as_bytes())
     }
 
-    pub fn write_summary(&mut self, summary: &RunSummary) -> Result<()> {
+    /// Writes `summary.json`: the run loop's summary with `recording` (what the recorder wrote) added.
+    pub fn write_summary(
+        &mut self,
+        summary: &RunSummary,
+        recording: serde_json::Value,
+    ) -> Result<()> {
         self.thermo.flush()?;
-        let json = serde_json::to_string_pretty(summary)?;
+        let mut value = serde_json::to_value(summary)?;
+        if let Some(map) = value.as_object_mut() {
+            map.insert("recording".into(), recording);
+        }
+        let json = serde_json::to_string_pretty(&value)?;
         write_atomic(&self.dir.join("summary.json"), json.as_bytes())
     }
 }

@@ -137,6 +137,12 @@ impl NeighborList {
         [0, 1, 2].map(|a| p.pos[a][i] - p.pos[a][j] + s[a])
     }
 
+    /// The positions at the last build (wrapped, in the particles' current order): with them a checkpoint can
+    /// rebuild exactly this list (see `Engine::restore`).
+    pub fn reference_positions(&self) -> &[Vec<f64>; 3] {
+        &self.reference
+    }
+
     /// True when some particle has moved more than half the skin since the last build (or there was none).
     pub fn needs_rebuild(&self, p: &Particles) -> bool {
         if self.builds == 0 || self.reference[0].len() != p.len() {

@@ -123,6 +123,48 @@ impl PairForces {
             });
     }
 
+    /// The configurational stress of every particle, split by interaction class, from the pair forces of the last
+    /// [`PairForces::compute`] (the positions must not have moved since):
+    ///
+    ///   S_i^{ab} = −½ Σ_j r_ij^a F_ij^b     (units of stress × volume; LAMMPS `compute stress/atom`)
+    ///
+    /// with each pair's share going half to i and half to j, as LAMMPS does. `class_of_type[t]` is the class of
+    /// pair type t (from [`PairTable::pair_type`]). The result is indexed `[class][particle]`, each entry the six
+    /// components xx, yy, zz, xy, xz, yz (the forces are central, so the tensor is symmetric). Slots are summed in
+    /// list order, so the result does not depend on the thread count.
+    pub fn stress_per_particle(
+        &self,
+        table: &PairTable,
+        list: &NeighborList,
+        p: &Particles,
+        class_of_type: &[usize],
+        classes: usize,
+    ) -> Vec<Vec<[f64; 6]>> {
+        let mut out = vec![vec![[0.0; 6]; p.len()]; classes];
+        let rows = list.slot_rows();
+        let (_, nbrs) = list.raw_rows();
+        let [fx, fy, fz] = &self.force;
+        for k in 0..fx.len() {
+            let (i, j) = (rows[k] as usize, nbrs[k] as usize);
+            let r = list.separation(p, i, k);
+            let f = [fx[k], fy[k], fz[k]];
+            let w = [
+                r[0] * f[0],
+                r[1] * f[1],
+                r[2] * f[2],
+                r[0] * f[1],
+                r[0] * f[2],
+                r[1] * f[2],
+            ];
+            let c = class_of_type[table.pair_type(p.species[i], p.species[j]) as usize];
+            for (a, wa) in w.iter().enumerate() {
+                out[c][i][a] -= 0.5 * wa;
+                out[c][j][a] -= 0.5 * wa;
+            }
+        }
+        out
+    }
+
     /// Sums each particle's pair forces into `force` (overwriting it): the slots of its own row, minus the slots
     /// where it is the neighbour, in list order.
     pub fn gather(&self, list: &NeighborList, force: &mut [Vec<f64>; 3]) {

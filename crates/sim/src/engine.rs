@@ -44,6 +44,21 @@ pub struct Engine {
     seed: u64,
     step: u64,
     timers: PhaseTimers,
+    /// Names of the stress classes and the class of every pair type.
+    stress_classes: Vec<String>,
+    class_of_type: Vec<usize>,
+}
+
+/// Everything a checkpoint must hold for [`Engine::restore`] to continue bit for bit: the particles in their
+/// current storage order with their forces (the first half kick of the next step uses them), the positions of the
+/// last neighbour-list build (from which the very same list is rebuilt), and the wall counters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineState {
+    pub step: u64,
+    pub particles: Particles,
+    pub reference: [Vec<f64>; 3],
+    pub bounce_backs: Vec<u64>,
+    pub wall_impulse: [f64; 3],
 }
 
 /// Seconds of wall time per phase of the step, for performance work (`summary.json` → `phase_seconds`).
@@ -89,12 +104,25 @@ impl Engine {
         Self::with_particles(scene, particles, 0)
     }
 
-    /// An engine for the scene starting from `particles` at step `step`.
+    /// An engine for the scene starting from `particles` at step `step`, with the forces computed from them.
     pub fn with_particles(
         scene: &Scene,
         particles: Particles,
         step: u64,
     ) -> Result<Self, SimError> {
+        let mut engine = Self::assemble(scene, particles, step)?;
+        engine.list.build(&engine.simbox, &mut engine.particles);
+        // Forces at the start use the current velocities as the prediction.
+        if engine.predicts {
+            engine.predicted = engine.particles.vel.clone();
+        }
+        engine.compute_forces(&mut Lap::start());
+        engine.timers = PhaseTimers::default();
+        Ok(engine)
+    }
+
+    /// The engine's parts for `scene`, holding `particles`; no list built, no force computed.
+    fn assemble(scene: &Scene, particles: Particles, step: u64) -> Result<Self, SimError> {
         let geometry = |e| SimError::Geometry(e, scene.path.clone());
         let mut list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin)
             .map_err(geometry)?;
@@ -110,7 +138,8 @@ impl Engine {
             .iter()
             .filter(|&&s| !frozen[s as usize])
             .count();
-        let mut engine = Self {
+        let (stress_classes, class_of_type) = scene.stress_classes();
+        let engine = Self {
             simbox: scene.simbox,
             // A frozen point has infinite mass: the integrator's loops leave it where it is, at rest.
             inv_mass: scene
@@ -135,16 +164,83 @@ impl Engine {
             seed: scene.seed,
             step,
             timers: PhaseTimers::default(),
+            stress_classes,
+            class_of_type,
             particles,
         };
-        engine.list.build(&engine.simbox, &mut engine.particles);
-        // Forces at the start use the current velocities as the prediction.
-        if engine.predicts {
-            engine.predicted = engine.particles.vel.clone();
-        }
-        engine.compute_forces(&mut Lap::start());
-        engine.timers = PhaseTimers::default();
         Ok(engine)
+    }
+
+    /// The state a checkpoint stores.
+    pub fn state(&self) -> EngineState {
+        EngineState {
+            step: self.step,
+            particles: self.particles.clone(),
+            reference: self.list.reference_positions().clone(),
+            bounce_backs: self.bounce_counts.clone(),
+            wall_impulse: self.wall_impulse,
+        }
+    }
+
+    /// An engine that continues from a checkpointed `state` exactly as the engine that saved it would have.
+    ///
+    /// The neighbour list is rebuilt from the saved build positions: the particles are already in the order that
+    /// build produced, so the rebuild gives the same order and the same slots, and every later sum runs in the
+    /// same order as in the uninterrupted run. The saved forces are kept (recomputing them would use the wrong
+    /// velocities: the dissipative force saw the half-kicked ones).
+    pub fn restore(scene: &Scene, state: EngineState) -> Result<Self, SimError> {
+        let EngineState {
+            step,
+            mut particles,
+            reference,
+            bounce_backs,
+            wall_impulse,
+        } = state;
+        let bad = |message: String| SimError::Checkpoint { message };
+        if particles
+            .species
+            .iter()
+            .any(|&s| s as usize >= scene.species.len())
+            || bounce_backs.len() != scene.species.len()
+            || reference.iter().any(|r| r.len() != particles.len())
+        {
+            return Err(bad("its particles do not match the scene's species".into()));
+        }
+        let current = std::mem::replace(&mut particles.pos, reference);
+        let forces = particles.force.clone();
+        let ids = particles.id.clone();
+        let mut engine = Self::assemble(scene, particles, step)?;
+        engine.list.build(&engine.simbox, &mut engine.particles);
+        if engine.particles.id != ids {
+            return Err(bad(
+                "rebuilding the neighbour list from its saved positions reordered the particles; the checkpoint \
+                 does not come from this version of plugflow"
+                    .into(),
+            ));
+        }
+        engine.particles.pos = current;
+        engine.particles.force = forces;
+        engine.bounce_counts = bounce_backs;
+        engine.wall_impulse = wall_impulse;
+        Ok(engine)
+    }
+
+    /// The names of the stress classes, in the order of [`Engine::particle_stress`]: one per declared pair
+    /// interaction, `<species>_<species>`.
+    pub fn stress_classes(&self) -> &[String] {
+        &self.stress_classes
+    }
+
+    /// Per stress class and particle (in storage order), the configurational stress × volume of the forces of
+    /// the current step (see `PairForces::stress_per_particle`).
+    pub fn particle_stress(&self) -> Vec<Vec<[f64; 6]>> {
+        self.pair_forces.stress_per_particle(
+            &self.pairs,
+            &self.list,
+            &self.particles,
+            &self.class_of_type,
+            self.stress_classes.len(),
+        )
     }
 
     pub fn particles(&self) -> &Particles {

@@ -25,6 +25,8 @@ pub enum SimError {
          forces in the scene; reduce run.dt"
     )]
     Unstable { step: u64, cause: String },
+    #[error("the checkpoint does not fit this scene: {message}")]
+    Checkpoint { message: String },
     #[error("observer failed at step {step}: {message}")]
     Observer { step: u64, message: String },
 }

@@ -6,6 +6,7 @@
 //!   Verlet of Groot & Warren ([`integrator`]), with the scene's [`body::BodyForce`].
 //! - [`walls`]: frozen-point walls cut from an equilibrated fluid, and the bounce-back that keeps mobile
 //!   particles in the channel.
+//! - [`checkpoint`]: the engine's exact state on disk (checksummed, written atomically) for bit-exact restarts.
 //! - [`thermo`]: instantaneous temperature, pressure and momentum, and block-averaged means with standard errors.
 //! - [`profile`]: slab profiles across the channel (density, velocity, temperature per species).
 //! - [`run`]: the run loop, which drives an [`Engine`] for a number of steps and reports to an [`run::Observer`]
@@ -14,6 +15,7 @@
 //! Data flows scene → engine → observer; this crate writes no files itself.
 
 pub mod body;
+pub mod checkpoint;
 mod engine;
 mod error;
 pub mod init;
@@ -24,6 +26,6 @@ pub mod scene;
 pub mod thermo;
 pub mod walls;
 
-pub use engine::{Engine, PhaseTimers};
+pub use engine::{Engine, EngineState, PhaseTimers};
 pub use error::SimError;
 pub use scene::Scene;

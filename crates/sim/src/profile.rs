@@ -7,8 +7,8 @@
 use plugflow_core::Particles;
 use serde::Serialize;
 
-/// Running sums of one sampling period.
-#[derive(Clone, Debug, PartialEq)]
+/// Running sums of one sampling period (serialisable, so that a checkpoint can carry it).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct SlabProfile {
     width: f64,
     bins: usize,

@@ -27,6 +27,25 @@ pub trait Observer {
     fn progress(&mut self, _done: u64, _total: u64) {}
     /// Something the user should know that does not stop the run (it is also kept in the summary).
     fn warn(&mut self, _message: &str) {}
+    /// Called after every step, after the thermo row and the stability check, with the loop's state (for
+    /// recorders and checkpoints). An error stops the run.
+    fn step_done(&mut self, _engine: &Engine, _state: &RunState) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// What the run loop carries from step to step besides the engine: the samples of the means so far and the
+/// warning bookkeeping. A checkpoint stores it, so that a resumed run ends with the same summary statistics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct RunState {
+    pub kts: Vec<f64>,
+    pub pressures: Vec<f64>,
+    pub warnings: Vec<String>,
+    /// Per species: whether the bounce-back warning was given.
+    pub warned: Vec<bool>,
+    /// Step and cumulative bounce-backs of the last thermo row.
+    pub last_row_step: u64,
+    pub last_row_bounces: Vec<u64>,
 }
 
 /// An observer that keeps nothing.
@@ -42,6 +61,8 @@ impl Observer for Quiet {
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSummary {
     pub title: String,
+    /// The step this invocation started from (0, or the checkpoint a resumed run continued from).
+    pub first_step: u64,
     pub particles: usize,
     /// Particles integrated (all but the frozen wall points).
     pub mobile_particles: usize,
@@ -95,7 +116,7 @@ pub fn is_sample_step(scene: &Scene, first: u64, step: u64) -> bool {
     step.is_multiple_of(out.sample_interval) && step > equilibrated
 }
 
-/// Runs `scene.steps` steps of `engine`. Means are taken over samples every `output.sample_interval` steps after
+/// Runs `engine` to step `scene.steps`. Means are taken over samples every `output.sample_interval` steps after
 /// the first `equilibration_fraction` of the run; errors are block averages over `output.blocks` blocks.
 pub fn run(
     engine: &mut Engine,
@@ -105,21 +126,33 @@ pub fn run(
     run_with(engine, scene, observer, &mut |_| {})
 }
 
-/// As [`run`], calling `after_step` with the engine after every step (for measurements that need the particles,
-/// such as velocity profiles, before the recorder exists).
+/// As [`run`], calling `after_step` with the engine after every step (for measurements that need the particles).
 pub fn run_with(
     engine: &mut Engine,
     scene: &Scene,
     observer: &mut dyn Observer,
     after_step: &mut dyn FnMut(&Engine),
 ) -> Result<RunSummary, SimError> {
+    let mut state = RunState::default();
+    continue_run(engine, scene, observer, &mut state, after_step)
+}
+
+/// Runs `engine` from wherever it is to step `scene.steps`, carrying on `state` (fresh for a new run, from the
+/// checkpoint for a resumed one). A fresh run (at step 0) reports its initial thermo row; a resumed one does not,
+/// since the run it continues already did.
+pub fn continue_run(
+    engine: &mut Engine,
+    scene: &Scene,
+    observer: &mut dyn Observer,
+    state: &mut RunState,
+    after_step: &mut dyn FnMut(&Engine),
+) -> Result<RunSummary, SimError> {
     let out = &scene.output;
-    let steps = scene.steps;
     let first = engine.step_count();
-    let last = first + steps;
-    let equilibrated = first + (out.equilibration_fraction * steps as f64).ceil() as u64;
+    let last = scene.steps.max(first);
+    let steps = last - first;
+    let equilibrated = (out.equilibration_fraction * scene.steps as f64).ceil() as u64;
     let builds_before = engine.neighbor_list().builds();
-    let (mut kts, mut pressures) = (Vec::new(), Vec::new());
     let emit = |observer: &mut dyn Observer, s: &ThermoSample| {
         observer.thermo(s).map_err(|message| SimError::Observer {
             step: s.step,
@@ -128,16 +161,21 @@ pub fn run_with(
     };
     let counts = species_counts(engine, scene.species.len());
     let near_wall = near_wall_counts(scene, &counts);
-    let mut warnings = Vec::new();
-    let mut warned = vec![false; scene.species.len()];
-    let mut last_row = engine.thermo();
-    emit(observer, &last_row)?;
+    if state.warned.len() != scene.species.len() {
+        state.warned = vec![false; scene.species.len()];
+    }
+    if first == 0 {
+        let s = engine.thermo();
+        emit(observer, &s)?;
+        state.last_row_step = s.step;
+        state.last_row_bounces = s.bounce_backs.clone();
+    }
     let started = Instant::now();
     let mut equilibrated_at = None;
-    for _ in 0..steps {
+    for _ in first..last {
         engine.step();
         let step = engine.step_count();
-        let sampled = is_sample_step(scene, first, step);
+        let sampled = is_sample_step(scene, 0, step);
         let reported = step.is_multiple_of(out.thermo_interval) || step == last;
         if sampled || reported {
             let s = engine.thermo();
@@ -145,11 +183,12 @@ pub fn run_with(
             if reported {
                 emit(observer, &s)?;
                 for (k, sp) in scene.species.iter().enumerate() {
-                    let bounced = s.bounce_backs[k] - last_row.bounce_backs[k];
-                    let rate =
-                        bounced as f64 / (near_wall[k] * (s.step - last_row.step).max(1) as f64);
-                    if rate > BOUNCE_WARNING_RATE && !warned[k] {
-                        warned[k] = true;
+                    let before = state.last_row_bounces.get(k).copied().unwrap_or(0);
+                    let bounced = s.bounce_backs[k] - before;
+                    let rate = bounced as f64
+                        / (near_wall[k] * (s.step - state.last_row_step).max(1) as f64);
+                    if rate > BOUNCE_WARNING_RATE && !state.warned[k] {
+                        state.warned[k] = true;
                         let message = format!(
                             "step {}: {rate:.3} bounce-backs per near-wall {} particle per step (warning above \
                              {BOUNCE_WARNING_RATE}): particles cross the wall surfaces often, which usually \
@@ -157,21 +196,25 @@ pub fn run_with(
                             s.step, sp.name
                         );
                         observer.warn(&message);
-                        warnings.push(message);
+                        state.warnings.push(message);
                     }
                 }
-                last_row = s.clone();
+                state.last_row_step = s.step;
+                state.last_row_bounces = s.bounce_backs.clone();
             }
             check_stable(engine, &s, scene.kt)?;
             if sampled {
-                kts.push(s.kt);
-                pressures.push(s.pressure);
+                state.kts.push(s.kt);
+                state.pressures.push(s.pressure);
             }
         }
-        if step == equilibrated {
+        if step == equilibrated.max(first) {
             equilibrated_at = Some(Instant::now());
         }
         after_step(engine);
+        observer
+            .step_done(engine, state)
+            .map_err(|message| SimError::Observer { step, message })?;
         observer.progress(step - first, steps);
     }
     let wall = started.elapsed().as_secs_f64();
@@ -181,12 +224,12 @@ pub fn run_with(
         .elapsed()
         .as_secs_f64();
     let after_steps = if equilibrated_at.is_some() {
-        last - equilibrated
+        last - equilibrated.max(first)
     } else {
         steps
     };
-    let t = block_estimate(&kts, out.blocks);
-    let p = block_estimate(&pressures, out.blocks);
+    let t = block_estimate(&state.kts, out.blocks);
+    let p = block_estimate(&state.pressures, out.blocks);
     let bounces = engine.bounce_backs();
     let species = scene
         .species
@@ -203,11 +246,12 @@ pub fn run_with(
         .collect();
     Ok(RunSummary {
         title: scene.file.title.clone(),
+        first_step: first,
         particles: n,
         mobile_particles: engine.mobile_count(),
         species,
         free_volume: scene.free_volume(),
-        warnings,
+        warnings: state.warnings.clone(),
         steps,
         dt: engine.dt(),
         threads: rayon::current_num_threads(),

@@ -46,6 +46,12 @@ fn default_blocks() -> usize {
 fn default_profile_bin_width() -> f64 {
     0.5
 }
+fn default_frame_interval() -> u64 {
+    500
+}
+fn default_checkpoint_interval() -> u64 {
+    10_000
+}
 fn default_wall_thickness() -> f64 {
     1.0
 }
@@ -245,6 +251,12 @@ pub struct OutputSection {
     /// Width of the y bins of the run-time profile (`profile.csv`, written for scenes with walls), in r_c.
     #[serde(default = "default_profile_bin_width")]
     pub profile_bin_width: f64,
+    /// Steps between recorded frames (particle state and stress) in `trajectory.mcap` and `particles.parquet`.
+    #[serde(default = "default_frame_interval")]
+    pub frame_interval: u64,
+    /// Steps between checkpoints; the recorded files are made complete on disk at each.
+    #[serde(default = "default_checkpoint_interval")]
+    pub checkpoint_interval: u64,
 }
 
 impl Default for OutputSection {
@@ -255,6 +267,8 @@ impl Default for OutputSection {
             equilibration_fraction: default_equilibration(),
             blocks: default_blocks(),
             profile_bin_width: default_profile_bin_width(),
+            frame_interval: default_frame_interval(),
+            checkpoint_interval: default_checkpoint_interval(),
         }
     }
 }
@@ -295,6 +309,8 @@ pub struct OutputSettings {
     pub equilibration_fraction: f64,
     pub blocks: usize,
     pub profile_bin_width: f64,
+    pub frame_interval: u64,
+    pub checkpoint_interval: u64,
 }
 
 /// A validated scene: everything the engine needs, with counts and tables derived.
@@ -352,6 +368,43 @@ impl Scene {
     /// The number of particles of all species (for walls, the expected number of points).
     pub fn particle_count(&self) -> u64 {
         self.species.iter().map(|s| s.count).sum()
+    }
+
+    /// SHA-256 of everything in the scene that shapes its trajectory and its records: the whole scene but
+    /// `run.steps`, so that a run can be extended (`plugflow resume --steps`) and still be the same run.
+    pub fn trajectory_hash(&self) -> String {
+        let mut file = self.file.clone();
+        file.run.steps = 0;
+        let json = serde_json::to_vec(&file).unwrap_or_default();
+        use sha2::Digest;
+        sha2::Sha256::digest(&json)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+
+    /// The interaction classes the per-particle stress is split into: one per declared pair, named
+    /// `<species>_<species>` in declaration order, and the class of every pair type of the pair table
+    /// (undeclared pairs exert no force; they are put in class 0).
+    pub fn stress_classes(&self) -> (Vec<String>, Vec<usize>) {
+        let n = self.species.len();
+        let mut names = Vec::new();
+        let mut class_of_type = vec![0; n * n];
+        for p in &self.file.pairs {
+            let PairSection::Dpd { species, .. } = p;
+            let index = |name: &str| {
+                self.species
+                    .iter()
+                    .position(|s| s.name == name)
+                    .unwrap_or(0)
+            };
+            let (a, b) = (index(&species[0]), index(&species[1]));
+            let (a, b) = (a.min(b), a.max(b));
+            class_of_type[a * n + b] = names.len();
+            class_of_type[b * n + a] = names.len();
+            names.push(format!("{}_{}", self.species[a].name, self.species[b].name));
+        }
+        (names, class_of_type)
     }
 
     /// The volume the mobile species fill: the channel between the surfaces, or the whole box without walls.
@@ -656,6 +709,8 @@ impl Scene {
         for (key, v) in [
             ("output.thermo_interval", o.thermo_interval),
             ("output.sample_interval", o.sample_interval),
+            ("output.frame_interval", o.frame_interval),
+            ("output.checkpoint_interval", o.checkpoint_interval),
         ] {
             if v == 0 {
                 return Err(bad(key, "must be at least 1".into()));
@@ -685,6 +740,8 @@ impl Scene {
         }
         let output = OutputSettings {
             profile_bin_width: width,
+            frame_interval: o.frame_interval,
+            checkpoint_interval: o.checkpoint_interval,
             thermo_interval: o.thermo_interval,
             sample_interval: o.sample_interval,
             equilibration_fraction: o.equilibration_fraction,

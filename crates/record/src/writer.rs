@@ -1,0 +1,497 @@
+//! The recorder: frames to `trajectory.mcap` and `particles.parquet/`, thermo rows to `thermo.parquet/` and the
+//! MCAP file, wall points once to `walls.parquet`.
+//!
+//! Crash safety comes from the checkpoint boundaries. At each, the current Parquet parts are closed (written
+//! under `part-NNNNN.parquet.partial`, renamed when complete, so a reader never sees half a part) and the MCAP
+//! writer finishes its chunk and flushes, so every frame up to the checkpoint is complete on disk. A resumed run
+//! drops what came after its checkpoint: parts beyond it, and MCAP messages past its step (the file is rebuilt
+//! from its readable prefix).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, UInt64Array};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use plugflow_sim::thermo::ThermoSample;
+use serde::{Deserialize, Serialize};
+
+use crate::RecordError;
+use crate::frame::{self, Frame};
+use crate::reader;
+
+/// MCAP topics, and the media type of their messages.
+pub const PARTICLES_TOPIC: &str = "/particles";
+pub const THERMO_TOPIC: &str = "/thermo";
+pub const WALLS_TOPIC: &str = "/walls";
+pub const ARROW_STREAM: &str = "application/vnd.apache.arrow.stream";
+
+/// Where a recorder stands at a checkpoint (kept in the checkpoint, so that a resumed run knows what to drop).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecorderState {
+    /// Closed parts of `particles.parquet/` and `thermo.parquet/` (parts 0 .. n−1).
+    pub particle_parts: u32,
+    pub thermo_parts: u32,
+    pub frames: u64,
+    /// Bytes of closed particle parts, for the bytes-per-particle-frame figure.
+    pub particle_bytes: u64,
+    pub particle_rows: u64,
+}
+
+/// What goes into every file's metadata: the scene as run, the units of the columns, and the manifest.
+#[derive(Clone, Debug)]
+pub struct Provenance {
+    pub scene_toml: String,
+    pub manifest_json: String,
+    pub classes: Vec<String>,
+}
+
+/// A directory of Parquet parts that together form one dataset (Hive/Spark style, read as one table by pyarrow,
+/// polars and DuckDB).
+struct PartitionedParquet {
+    dir: PathBuf,
+    schema: SchemaRef,
+    props: WriterProperties,
+    writer: Option<(ArrowWriter<File>, PathBuf)>,
+    next_part: u32,
+}
+
+impl PartitionedParquet {
+    fn new(
+        dir: PathBuf,
+        schema: SchemaRef,
+        meta: &Provenance,
+        units: BTreeMap<String, String>,
+        next_part: u32,
+    ) -> Result<Self, RecordError> {
+        std::fs::create_dir_all(&dir).map_err(|e| RecordError::io(&dir, e))?;
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(3).map_err(|e| RecordError::parquet(&dir, e))?,
+            ))
+            .set_key_value_metadata(Some(vec![
+                KeyValue::new("plugflow.scene".into(), meta.scene_toml.clone()),
+                KeyValue::new("plugflow.manifest".into(), meta.manifest_json.clone()),
+                KeyValue::new(
+                    "plugflow.units".into(),
+                    serde_json::to_string(&units).unwrap_or_default(),
+                ),
+            ]))
+            .build();
+        Ok(Self {
+            dir,
+            schema,
+            props,
+            writer: None,
+            next_part,
+        })
+    }
+
+    /// Writes `batch` as one row group of the open part (opening one if needed).
+    fn write(&mut self, batch: &RecordBatch) -> Result<(), RecordError> {
+        if self.writer.is_none() {
+            let path = self
+                .dir
+                .join(format!("part-{:05}.parquet.partial", self.next_part));
+            let file = File::create(&path).map_err(|e| RecordError::io(&path, e))?;
+            let w = ArrowWriter::try_new(file, self.schema.clone(), Some(self.props.clone()))
+                .map_err(|e| RecordError::parquet(&path, e))?;
+            self.writer = Some((w, path));
+        }
+        if let Some((w, path)) = &mut self.writer {
+            w.write(batch).map_err(|e| RecordError::parquet(path, e))?;
+            w.flush().map_err(|e| RecordError::parquet(path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Closes the open part, if any, under its final name; returns its size in bytes.
+    fn close_part(&mut self) -> Result<u64, RecordError> {
+        let Some((w, partial)) = self.writer.take() else {
+            return Ok(0);
+        };
+        w.close().map_err(|e| RecordError::parquet(&partial, e))?;
+        let done = partial.with_extension("");
+        std::fs::rename(&partial, &done).map_err(|e| RecordError::io(&done, e))?;
+        self.next_part += 1;
+        Ok(std::fs::metadata(&done).map(|m| m.len()).unwrap_or(0))
+    }
+}
+
+/// The MCAP writer and its channels.
+struct McapOut {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    particles: u16,
+    thermo: u16,
+    walls: u16,
+    sequence: u32,
+}
+
+impl McapOut {
+    /// Starts `path` afresh, writing the metadata record and registering the channels, then the `keep` messages
+    /// of an earlier file (a resumed run's readable prefix), in order.
+    fn create(
+        path: &Path,
+        meta: &Provenance,
+        keep: Vec<reader::OwnedMessage>,
+    ) -> Result<Self, RecordError> {
+        let fail = |e: mcap::McapError| RecordError::mcap(path, e);
+        // A rebuilt file is written beside the old one and renamed over it only when the prefix is on disk.
+        let building = path.with_extension("mcap.rebuild");
+        let file = File::create(&building).map_err(|e| RecordError::io(&building, e))?;
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("plugflow");
+        let mut writer = mcap::Writer::with_options(BufWriter::new(file), options).map_err(fail)?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "plugflow".into(),
+                metadata: BTreeMap::from([
+                    ("scene".to_string(), meta.scene_toml.clone()),
+                    ("manifest".to_string(), meta.manifest_json.clone()),
+                ]),
+            })
+            .map_err(fail)?;
+        let units: BTreeMap<String, String> = frame::units(&meta.classes)
+            .into_iter()
+            .map(|(k, v)| (k, v.to_string()))
+            .collect();
+        let columns = BTreeMap::from([(
+            "units".to_string(),
+            serde_json::to_string(&units).unwrap_or_default(),
+        )]);
+        let particles = writer
+            .add_channel(0, PARTICLES_TOPIC, ARROW_STREAM, &columns)
+            .map_err(fail)?;
+        let thermo_schema = writer
+            .add_schema(
+                "plugflow.ThermoSample",
+                "jsonschema",
+                THERMO_JSON_SCHEMA.as_bytes(),
+            )
+            .map_err(fail)?;
+        let thermo = writer
+            .add_channel(thermo_schema, THERMO_TOPIC, "json", &BTreeMap::new())
+            .map_err(fail)?;
+        let walls = writer
+            .add_channel(0, WALLS_TOPIC, ARROW_STREAM, &BTreeMap::new())
+            .map_err(fail)?;
+        let mut out = Self {
+            path: path.to_path_buf(),
+            writer,
+            particles,
+            thermo,
+            walls,
+            sequence: 0,
+        };
+        for m in keep {
+            let channel = match m.topic.as_str() {
+                PARTICLES_TOPIC => out.particles,
+                THERMO_TOPIC => out.thermo,
+                _ => out.walls,
+            };
+            out.message(channel, m.log_time, &m.data)?;
+        }
+        out.writer.flush().map_err(fail)?;
+        std::fs::rename(&building, path).map_err(|e| RecordError::io(path, e))?;
+        Ok(out)
+    }
+
+    fn message(&mut self, channel_id: u16, step: u64, data: &[u8]) -> Result<(), RecordError> {
+        self.sequence += 1;
+        self.writer
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id,
+                    sequence: self.sequence,
+                    log_time: step,
+                    publish_time: step,
+                },
+                data,
+            )
+            .map_err(|e| RecordError::mcap(&self.path, e))
+    }
+}
+
+/// JSON schema of the `/thermo` messages.
+const THERMO_JSON_SCHEMA: &str = r#"{"type":"object","properties":{"step":{"type":"integer"},"time":{"type":"number","description":"tau"},"kT":{"type":"number","description":"energy"},"pressure":{"type":"number","description":"kT/r_c^3"},"momentum":{"type":"array","items":{"type":"number"},"description":"m r_c/tau"},"bounce_backs":{"type":"array","items":{"type":"integer"},"description":"cumulative, per species"}}}"#;
+
+/// Writes a run's records.
+pub struct Recorder {
+    dir: PathBuf,
+    schema: SchemaRef,
+    particles: PartitionedParquet,
+    thermo: PartitionedParquet,
+    thermo_rows: Vec<ThermoSample>,
+    mcap: Option<McapOut>,
+    state: RecorderState,
+}
+
+/// Units of the `thermo.parquet` columns.
+fn thermo_units(species: &[String]) -> BTreeMap<String, String> {
+    let mut u: BTreeMap<String, String> = [
+        ("step", "1"),
+        ("time", "tau"),
+        ("kT", "energy"),
+        ("pressure", "kT/r_c^3"),
+        ("px", "m r_c/tau"),
+        ("py", "m r_c/tau"),
+        ("pz", "m r_c/tau"),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .collect();
+    for name in species {
+        u.insert(format!("bounce_{name}"), "1 (cumulative)".into());
+    }
+    u
+}
+
+/// Arrow schema of `thermo.parquet`.
+fn thermo_schema(species: &[String]) -> SchemaRef {
+    let mut fields = vec![
+        Field::new("step", DataType::UInt64, false),
+        Field::new("time", DataType::Float64, false),
+        Field::new("kT", DataType::Float64, false),
+        Field::new("pressure", DataType::Float64, false),
+        Field::new("px", DataType::Float64, false),
+        Field::new("py", DataType::Float64, false),
+        Field::new("pz", DataType::Float64, false),
+    ];
+    for name in species {
+        fields.push(Field::new(
+            format!("bounce_{name}"),
+            DataType::UInt64,
+            false,
+        ));
+    }
+    Arc::new(Schema::new(fields))
+}
+
+impl Recorder {
+    /// A recorder for a new run in `dir`; `walls` is the batch of frozen points, if the scene has any.
+    pub fn create(
+        dir: &Path,
+        meta: &Provenance,
+        species: &[String],
+        walls: Option<RecordBatch>,
+    ) -> Result<Self, RecordError> {
+        for stale in ["particles.parquet", "thermo.parquet"] {
+            let _ = std::fs::remove_dir_all(dir.join(stale));
+        }
+        let mut r = Self::open(dir, meta, species, RecorderState::default(), Vec::new())?;
+        if let Some(batch) = walls {
+            write_single_parquet(&dir.join("walls.parquet"), &batch, meta)?;
+            let bytes =
+                reader::arrow_stream_bytes(&batch).map_err(|e| RecordError::arrow(dir, e))?;
+            if let Some(m) = &mut r.mcap {
+                let ch = m.walls;
+                m.message(ch, 0, &bytes)?;
+            }
+        }
+        Ok(r)
+    }
+
+    /// A recorder continuing the run in `dir` from a checkpoint at `step` with recorder `state`: later parts and
+    /// messages are dropped, then writing goes on.
+    pub fn resume(
+        dir: &Path,
+        meta: &Provenance,
+        species: &[String],
+        state: RecorderState,
+        step: u64,
+    ) -> Result<Self, RecordError> {
+        for (name, keep) in [
+            ("particles.parquet", state.particle_parts),
+            ("thermo.parquet", state.thermo_parts),
+        ] {
+            drop_parts_from(&dir.join(name), keep)?;
+        }
+        let keep = reader::mcap_prefix(&dir.join("trajectory.mcap"), step)?;
+        Self::open(dir, meta, species, state, keep)
+    }
+
+    fn open(
+        dir: &Path,
+        meta: &Provenance,
+        species: &[String],
+        state: RecorderState,
+        keep: Vec<reader::OwnedMessage>,
+    ) -> Result<Self, RecordError> {
+        let schema = frame::schema(&meta.classes);
+        let units = frame::units(&meta.classes)
+            .into_iter()
+            .map(|(k, v)| (k, v.to_string()))
+            .collect();
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            particles: PartitionedParquet::new(
+                dir.join("particles.parquet"),
+                schema.clone(),
+                meta,
+                units,
+                state.particle_parts,
+            )?,
+            thermo: PartitionedParquet::new(
+                dir.join("thermo.parquet"),
+                thermo_schema(species),
+                meta,
+                thermo_units(species),
+                state.thermo_parts,
+            )?,
+            schema,
+            thermo_rows: Vec::new(),
+            mcap: Some(McapOut::create(&dir.join("trajectory.mcap"), meta, keep)?),
+            state,
+        })
+    }
+
+    pub fn state(&self) -> &RecorderState {
+        &self.state
+    }
+
+    /// Records one frame.
+    pub fn frame(&mut self, frame: &Frame) -> Result<(), RecordError> {
+        let batch = frame
+            .to_batch(&self.schema)
+            .map_err(|e| RecordError::arrow(&self.dir, e))?;
+        self.particles.write(&batch)?;
+        let bytes =
+            reader::arrow_stream_bytes(&batch).map_err(|e| RecordError::arrow(&self.dir, e))?;
+        if let Some(m) = &mut self.mcap {
+            let ch = m.particles;
+            m.message(ch, frame.step, &bytes)?;
+        }
+        self.state.frames += 1;
+        self.state.particle_rows += frame.len() as u64;
+        Ok(())
+    }
+
+    /// Records one thermo row.
+    pub fn thermo(&mut self, s: &ThermoSample) -> Result<(), RecordError> {
+        let json = serde_json::to_vec(s)
+            .map_err(|e| RecordError::io(&self.dir, std::io::Error::other(e)))?;
+        if let Some(m) = &mut self.mcap {
+            let ch = m.thermo;
+            m.message(ch, s.step, &json)?;
+        }
+        self.thermo_rows.push(s.clone());
+        Ok(())
+    }
+
+    /// Makes everything recorded so far complete on disk (before a checkpoint is written).
+    pub fn boundary(&mut self) -> Result<(), RecordError> {
+        if !self.thermo_rows.is_empty() {
+            let batch = thermo_batch(&self.thermo_rows, self.thermo.schema.clone())
+                .map_err(|e| RecordError::arrow(&self.dir, e))?;
+            self.thermo.write(&batch)?;
+            self.thermo_rows.clear();
+        }
+        if self.thermo.close_part()? > 0 {
+            self.state.thermo_parts = self.thermo.next_part;
+        }
+        let bytes = self.particles.close_part()?;
+        if bytes > 0 {
+            self.state.particle_parts = self.particles.next_part;
+            self.state.particle_bytes += bytes;
+        }
+        if let Some(m) = &mut self.mcap {
+            m.writer
+                .flush()
+                .map_err(|e| RecordError::mcap(&m.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Ends the recording: a last boundary, then the MCAP summary and footer.
+    pub fn finish(&mut self) -> Result<(), RecordError> {
+        self.boundary()?;
+        if let Some(mut m) = self.mcap.take() {
+            m.writer
+                .finish()
+                .map_err(|e| RecordError::mcap(&m.path, e))?;
+        }
+        Ok(())
+    }
+}
+
+fn thermo_batch(
+    rows: &[ThermoSample],
+    schema: SchemaRef,
+) -> Result<RecordBatch, arrow_schema::ArrowError> {
+    let f = |g: &dyn Fn(&ThermoSample) -> f64| -> ArrayRef {
+        Arc::new(Float64Array::from(rows.iter().map(g).collect::<Vec<_>>()))
+    };
+    let mut columns: Vec<ArrayRef> = vec![
+        Arc::new(UInt64Array::from(
+            rows.iter().map(|r| r.step).collect::<Vec<_>>(),
+        )),
+        f(&|r| r.time),
+        f(&|r| r.kt),
+        f(&|r| r.pressure),
+        f(&|r| r.momentum[0]),
+        f(&|r| r.momentum[1]),
+        f(&|r| r.momentum[2]),
+    ];
+    let species = schema.fields().len() - 7;
+    for k in 0..species {
+        columns.push(Arc::new(UInt64Array::from(
+            rows.iter()
+                .map(|r| r.bounce_backs.get(k).copied().unwrap_or(0))
+                .collect::<Vec<_>>(),
+        )));
+    }
+    RecordBatch::try_new(schema, columns)
+}
+
+/// Writes one batch as a complete Parquet file, atomically.
+fn write_single_parquet(
+    path: &Path,
+    batch: &RecordBatch,
+    meta: &Provenance,
+) -> Result<(), RecordError> {
+    let partial = path.with_extension("parquet.partial");
+    let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::default()))
+        .set_key_value_metadata(Some(vec![
+            KeyValue::new("plugflow.scene".into(), meta.scene_toml.clone()),
+            KeyValue::new("plugflow.manifest".into(), meta.manifest_json.clone()),
+        ]))
+        .build();
+    let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props))
+        .map_err(|e| RecordError::parquet(path, e))?;
+    w.write(batch).map_err(|e| RecordError::parquet(path, e))?;
+    w.close().map_err(|e| RecordError::parquet(path, e))?;
+    std::fs::rename(&partial, path).map_err(|e| RecordError::io(path, e))
+}
+
+/// Removes the parts numbered `keep` and above, and any partial part, of the dataset in `dir`.
+fn drop_parts_from(dir: &Path, keep: u32) -> Result<(), RecordError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default()
+            .to_string();
+        let index = name
+            .strip_prefix("part-")
+            .and_then(|r| r.split('.').next())
+            .and_then(|n| n.parse::<u32>().ok());
+        if name.ends_with(".partial") || index.is_some_and(|k| k >= keep) {
+            std::fs::remove_file(&path).map_err(|e| RecordError::io(&path, e))?;
+        }
+    }
+    Ok(())
+}

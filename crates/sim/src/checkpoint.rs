@@ -1,0 +1,195 @@
+//! Checkpoints: the engine's exact state on disk, so that a run can be continued bit for bit.
+//!
+//! Layout (little-endian): the 16-byte magic `PLUGFLOW-CKPT-01`, a u64 length and that many bytes of JSON header
+//! ([`CheckpointHeader`]: step, particle and species counts, the scene's trajectory hash, and whatever the caller
+//! keeps beside the engine: recorder positions, run statistics), then the arrays id (u32), species (u16),
+//! position, velocity, force and list-build position (f64, x then y then z, each n long), bounce-backs (u64, one
+//! per species) and wall impulse (3 × f64), and finally the SHA-256 of everything before it. Files are written to
+//! a temporary name and renamed, so a crash leaves the previous checkpoint whole.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use plugflow_core::Particles;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::EngineState;
+
+const MAGIC: &[u8; 16] = b"PLUGFLOW-CKPT-01";
+
+/// The readable part of a checkpoint.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct CheckpointHeader {
+    pub step: u64,
+    pub particles: u64,
+    pub species: u64,
+    /// [`crate::Scene::trajectory_hash`] of the scene that wrote it.
+    pub scene_hash: String,
+    /// State of the layers above the engine (run loop, recorder), opaque here.
+    pub extra: serde_json::Value,
+}
+
+/// Why a checkpoint could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{path}: cannot read the checkpoint: {error}")]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    #[error("{path}: not a plugflow checkpoint (wrong magic bytes)")]
+    Magic { path: PathBuf },
+    #[error("{path}: the checkpoint is truncated ({have} bytes, {need} expected)")]
+    Truncated {
+        path: PathBuf,
+        have: usize,
+        need: usize,
+    },
+    #[error("{path}: the checkpoint is corrupt (its SHA-256 does not match its contents)")]
+    Checksum { path: PathBuf },
+    #[error("{path}: the checkpoint header is unreadable: {message}")]
+    Header { path: PathBuf, message: String },
+}
+
+/// Writes `state` and `extra` to `path` atomically.
+pub fn write(
+    path: &Path,
+    state: &EngineState,
+    scene_hash: &str,
+    extra: serde_json::Value,
+) -> std::io::Result<()> {
+    let p = &state.particles;
+    let header = CheckpointHeader {
+        step: state.step,
+        particles: p.len() as u64,
+        species: state.bounce_backs.len() as u64,
+        scene_hash: scene_hash.to_string(),
+        extra,
+    };
+    let json = serde_json::to_vec(&header).map_err(std::io::Error::other)?;
+    let mut buf = Vec::with_capacity(64 + json.len() + p.len() * 110);
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    buf.extend_from_slice(&json);
+    p.id.iter()
+        .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
+    p.species
+        .iter()
+        .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
+    for arrays in [&p.pos, &p.vel, &p.force, &state.reference] {
+        for a in arrays.iter() {
+            a.iter()
+                .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
+        }
+    }
+    state
+        .bounce_backs
+        .iter()
+        .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
+    state
+        .wall_impulse
+        .iter()
+        .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
+    let digest = Sha256::digest(&buf);
+    buf.extend_from_slice(&digest);
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&buf)?;
+        // The rename below must not reach the disk before the data does.
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Reads a checkpoint written by [`write`], checking its magic, length and checksum.
+pub fn read(path: &Path) -> Result<(CheckpointHeader, EngineState), CheckpointError> {
+    let buf = std::fs::read(path).map_err(|error| CheckpointError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let truncated = |need: usize| CheckpointError::Truncated {
+        path: path.to_path_buf(),
+        have: buf.len(),
+        need,
+    };
+    if buf.len() < 24 || &buf[..16] != MAGIC {
+        return if buf.len() < 16 || &buf[..16] == MAGIC {
+            Err(truncated(24))
+        } else {
+            Err(CheckpointError::Magic {
+                path: path.to_path_buf(),
+            })
+        };
+    }
+    let json_len = u64::from_le_bytes(eight(&buf[16..24])) as usize;
+    let header_end = 24usize.saturating_add(json_len);
+    if buf.len() < header_end + 32 {
+        return Err(truncated(header_end + 32));
+    }
+    let header: CheckpointHeader =
+        serde_json::from_slice(&buf[24..header_end]).map_err(|e| CheckpointError::Header {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    let n = header.particles as usize;
+    let k = header.species as usize;
+    let need = header_end + n * (4 + 2 + 12 * 8) + k * 8 + 24 + 32;
+    if buf.len() != need {
+        return Err(truncated(need));
+    }
+    let body = &buf[..need - 32];
+    if Sha256::digest(body).as_slice() != &buf[need - 32..] {
+        return Err(CheckpointError::Checksum {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut c = Cursor {
+        buf: &buf,
+        at: header_end,
+    };
+    let mut particles = Particles::with_capacity(n);
+    particles.id = c.take(n, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]), 4);
+    particles.species = c.take(n, |b| u16::from_le_bytes([b[0], b[1]]), 2);
+    particles.pos = c.triple(n);
+    particles.vel = c.triple(n);
+    particles.force = c.triple(n);
+    let reference = c.triple(n);
+    let bounce_backs = c.take(k, |b| u64::from_le_bytes(eight(b)), 8);
+    let w = c.f64s(3);
+    let state = EngineState {
+        step: header.step,
+        particles,
+        reference,
+        bounce_backs,
+        wall_impulse: [w[0], w[1], w[2]],
+    };
+    Ok((header, state))
+}
+
+/// Reads fixed-size little-endian values off a byte buffer whose length has been checked.
+struct Cursor<'a> {
+    buf: &'a [u8],
+    at: usize,
+}
+
+impl Cursor<'_> {
+    fn take<T>(&mut self, n: usize, decode: impl Fn(&[u8]) -> T, size: usize) -> Vec<T> {
+        let bytes = &self.buf[self.at..self.at + n * size];
+        self.at += n * size;
+        bytes.chunks_exact(size).map(decode).collect()
+    }
+
+    fn f64s(&mut self, n: usize) -> Vec<f64> {
+        self.take(n, |b| f64::from_le_bytes(eight(b)), 8)
+    }
+
+    fn triple(&mut self, n: usize) -> [Vec<f64>; 3] {
+        [self.f64s(n), self.f64s(n), self.f64s(n)]
+    }
+}
+
+fn eight(b: &[u8]) -> [u8; 8] {
+    [b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]
+}
