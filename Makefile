@@ -18,8 +18,15 @@ $(BIN): $(SOURCES)
 
 build: $(BIN) ## build the plugflow binary (release)
 
-test: ## unit, integration and physics-validation tests (release; ~9 min on 2 cores after a ~2 min build)
-	$(CARGO) test --release --locked --workspace
+# Python with the clients the recording tests check the files against (pyarrow, mcap), in a local venv.
+PYENV := .venv
+$(PYENV)/bin/python: tests/clients/requirements.txt
+	python3 -m venv $(PYENV)
+	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
+	@touch $@
+
+test: $(PYENV)/bin/python ## unit, integration and physics-validation tests (release; ~9 min on 2 cores after a ~4 min build)
+	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
 
 validate: ## the physics validation alone, with its numbers printed
 	$(CARGO) test --release --locked -p plugflow-validation -- --nocapture --test-threads 1
@@ -44,7 +51,8 @@ figures: $(RUNS)/fluid/summary.json $(WALLS:%=$(FIGURES)/walls-%.png) ## run the
 
 bench: $(BIN) ## particle-steps/s on the standard fluid, 1 and 2 threads, beside LAMMPS where it can run
 	pipelines/bench/fluid-vs-lammps.sh
+	pipelines/bench/recording.sh
 
 clean: ## remove build outputs and generated runs
 	$(CARGO) clean
-	rm -rf $(RUNS) reports/bench $(FIGURES)
+	rm -rf $(RUNS) reports/bench $(FIGURES) $(PYENV)

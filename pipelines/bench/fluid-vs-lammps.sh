@@ -17,7 +17,9 @@ if [ ! -x "$bench" ] || ! python3 -c 1 2>/dev/null; then have_lammps=0; echo "LA
 for r in $(seq 1 "$rounds"); do
   for t in 1 2; do
     d=$(mktemp -d)
-    "$bin" simulate pipelines/scenes/fluid.toml --out "$d" --threads "$t" --steps "$steps" --quiet
+    # Recording off: this compares the engines; pipelines/bench/recording.sh measures what recording costs.
+    "$bin" simulate pipelines/scenes/fluid.toml --out "$d" --threads "$t" --steps "$steps" --quiet \
+      --set output.frame_interval=1000000000 --set output.checkpoint_interval=1000000000
     python3 -c "import json,sys; s=json.load(open('$d/summary.json')); print(json.dumps({'code':'plugflow','round':$r,'threads':$t,'particles':s['particles'],'steps':s['steps'],'particle_steps_per_second':s['equilibrated_particle_steps_per_second'],'temperature_mean':s['temperature_mean'],'pressure_mean':s['pressure_mean']}))" >>"$rows"
     rm -rf "$d"
     if [ "$have_lammps" = 1 ]; then

@@ -39,6 +39,8 @@ struct Session<'a> {
     frozen: Vec<bool>,
     hash: String,
     last: u64,
+    /// Wall time spent recording frames and writing checkpoints inside the step loop.
+    recording_seconds: f64,
 }
 
 impl Observer for Session<'_> {
@@ -55,6 +57,19 @@ impl Observer for Session<'_> {
     }
 
     fn step_done(&mut self, engine: &Engine, state: &RunState) -> Result<(), String> {
+        let started = std::time::Instant::now();
+        let result = self.record(engine, state);
+        self.recording_seconds += started.elapsed().as_secs_f64();
+        result
+    }
+
+    fn progress(&mut self, done: u64, total: u64) {
+        self.progress.progress(done, total);
+    }
+}
+
+impl Session<'_> {
+    fn record(&mut self, engine: &Engine, state: &RunState) -> Result<(), String> {
         let step = engine.step_count();
         let out = &self.scene.output;
         if is_sample_step(self.scene, 0, step) {
@@ -73,12 +88,6 @@ impl Observer for Session<'_> {
         Ok(())
     }
 
-    fn progress(&mut self, done: u64, total: u64) {
-        self.progress.progress(done, total);
-    }
-}
-
-impl Session<'_> {
     /// Makes the records complete on disk, then writes the checkpoint that points at them.
     fn checkpoint(&mut self, engine: &Engine, state: &RunState) -> Result<()> {
         self.recorder.boundary()?;
@@ -191,6 +200,7 @@ pub fn execute(
         frozen,
         hash,
         last: scene.steps,
+        recording_seconds: 0.0,
     };
     let outcome = continue_run(
         &mut engine,
@@ -229,6 +239,8 @@ pub fn execute(
         "particles_parquet_bytes": r.particle_bytes,
         "bytes_per_particle_frame": r.particle_bytes as f64 / r.particle_rows.max(1) as f64,
         "trajectory_mcap_bytes": std::fs::metadata(out.join("trajectory.mcap")).map(|m| m.len()).unwrap_or(0),
+        "seconds_in_loop": session.recording_seconds,
+        "fraction_of_loop": session.recording_seconds / summary.wall_seconds,
     });
     session.dir.write_summary(&summary, recording)?;
     Ok(summary)

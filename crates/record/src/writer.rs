@@ -16,9 +16,10 @@ use std::sync::Arc;
 use arrow_array::{ArrayRef, Float64Array, RecordBatch, UInt64Array};
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
-use parquet::basic::{Compression, ZstdLevel};
+use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
 use plugflow_sim::thermo::ThermoSample;
 use serde::{Deserialize, Serialize};
 
@@ -71,7 +72,18 @@ impl PartitionedParquet {
         next_part: u32,
     ) -> Result<Self, RecordError> {
         std::fs::create_dir_all(&dir).map_err(|e| RecordError::io(&dir, e))?;
-        let props = WriterProperties::builder()
+        let mut builder = WriterProperties::builder();
+        // Floats compress far better split into byte planes (exponents together, mantissas together) than
+        // dictionary-encoded.
+        for field in schema.fields() {
+            if matches!(field.data_type(), DataType::Float32) {
+                let column = ColumnPath::from(field.name().as_str());
+                builder = builder
+                    .set_column_dictionary_enabled(column.clone(), false)
+                    .set_column_encoding(column, Encoding::BYTE_STREAM_SPLIT);
+            }
+        }
+        let props = builder
             .set_compression(Compression::ZSTD(
                 ZstdLevel::try_new(3).map_err(|e| RecordError::parquet(&dir, e))?,
             ))

@@ -116,3 +116,70 @@ fn a_blown_up_time_step_is_reported_with_its_step() {
         "{msg}"
     );
 }
+
+#[test]
+fn a_checkpointed_and_restored_engine_continues_bit_for_bit() {
+    // λ = 0.65 as well, so that the velocity prediction (which a checkpoint does not store) is exercised.
+    for lambda in ["0.5", "0.65"] {
+        let s = scene(&[
+            "integrator.kind=groot-warren",
+            &format!("integrator.lambda={lambda}"),
+        ]);
+        let straight = run(&s, 2);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("pool");
+        let resumed = pool.install(|| {
+            let mut e = Engine::new(&s).expect("engine");
+            for _ in 0..137 {
+                e.step();
+            }
+            let path = std::env::temp_dir().join(format!(
+                "plugflow-engine-{}-{lambda}.ckpt",
+                std::process::id()
+            ));
+            plugflow_sim::checkpoint::write(&path, &e.state(), "hash", serde_json::json!({"k": 1}))
+                .expect("write");
+            let (header, state) = plugflow_sim::checkpoint::read(&path).expect("read");
+            let _ = std::fs::remove_file(&path);
+            assert_eq!(header.step, 137);
+            assert_eq!(header.extra["k"], 1);
+            assert_eq!(state, e.state(), "the checkpoint does not round-trip");
+            let mut r = Engine::restore(&s, state).expect("restore");
+            while r.step_count() < s.steps {
+                r.step();
+            }
+            r
+        });
+        assert_eq!(
+            straight.state_sha256(),
+            resumed.state_sha256(),
+            "λ = {lambda}"
+        );
+    }
+}
+
+#[test]
+fn per_particle_stress_sums_to_minus_the_virial() {
+    // Σ_i trace S_i = −½ Σ_i Σ_j r_ij·F_ij = −Σ_pairs r_ij·F_ij: the pressure's virial, per class and in total.
+    let s = scene(&[]);
+    let e = run(&s, 2);
+    let stress = e.particle_stress();
+    assert_eq!(stress.len(), 1, "one declared pair, one class");
+    assert_eq!(e.stress_classes(), ["fluid_fluid"]);
+    let trace: f64 = stress[0].iter().map(|t| t[0] + t[1] + t[2]).sum();
+    let thermo = e.thermo();
+    let volume = 8.0 * 9.0 * 10.0;
+    let n = e.particles().len() as f64;
+    let kinetic: f64 = 3.0 * (n - 1.0) * thermo.kt;
+    let virial = 3.0 * volume * thermo.pressure - kinetic;
+    assert!(
+        (trace + virial).abs() < 1e-9 * virial.abs(),
+        "Σ trace S = {trace}, −virial = {}",
+        -virial
+    );
+    // The off-diagonal components are symmetric by construction; their sum is small against the trace.
+    let xy: f64 = stress[0].iter().map(|t| t[3]).sum();
+    assert!(xy.abs() < 0.05 * trace.abs());
+}
