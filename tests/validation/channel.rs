@@ -95,7 +95,8 @@ fn measure_planar(a_wall: f64) -> PlanarChannel {
                 .filter(|&i| p.species[i] == wall)
                 .map(|i| p.force[0][i])
                 .sum();
-            wall_forces[b].push((fx, e.wall_impulse()[0]));
+            let impulse = e.wall_impulse();
+            wall_forces[b].push((fx, impulse[0][0] + impulse[1][0]));
         }
     });
     let fluid_count = run.summary.species[0].particles as f64;

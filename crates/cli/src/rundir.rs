@@ -36,6 +36,9 @@ impl RunDir {
             for sp in &scene.species {
                 write!(thermo, ",bounce_{}", sp.name)?;
             }
+            for name in plugflow_record::writer::WALL_COLUMNS {
+                write!(thermo, ",{name}")?;
+            }
         }
         writeln!(thermo)?;
         Ok(Self {
@@ -86,6 +89,9 @@ impl RunDir {
         if self.bounce_columns {
             for b in &s.bounce_backs {
                 write!(self.thermo, ",{b}")?;
+            }
+            for v in s.wall_force.iter().chain(&s.wall_impulse).flatten() {
+                write!(self.thermo, ",{v:e}")?;
             }
         }
         writeln!(self.thermo)?;

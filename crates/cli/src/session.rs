@@ -177,6 +177,7 @@ pub fn execute(
         scene_toml: scene.text.clone(),
         manifest_json: manifest.to_json(),
         classes,
+        walls: scene.walls.is_some(),
     };
     let recorder = match recorder_state {
         Some(state) => Recorder::resume(out, &provenance, &names, state, engine.step_count())?,

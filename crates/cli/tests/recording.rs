@@ -248,6 +248,41 @@ fn truncated_or_corrupt_files_give_clear_errors() {
 }
 
 #[test]
+fn a_blown_up_run_keeps_its_records_and_says_why() {
+    let dir = scratch("blown-up");
+    let out = Command::new(BIN)
+        .args([
+            "simulate",
+            scene().to_str().expect("path"),
+            "--out",
+            dir.to_str().expect("path"),
+            "--steps",
+            "2000",
+            "--quiet",
+            "--set",
+            "run.dt=0.3",
+            "--set",
+            "output.frame_interval=5",
+        ])
+        .output()
+        .expect("run");
+    assert!(!out.status.success(), "Δt = 0.3 should blow up");
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        msg.contains("became unstable at step") && msg.contains("reduce run.dt"),
+        "{msg}"
+    );
+    let error = std::fs::read_to_string(dir.join("error.txt")).expect("error.txt");
+    assert!(error.contains("unstable at step"), "{error}");
+    // The frames before the failure are all there, in files that close cleanly.
+    let frames = frames(&dir);
+    assert!(!frames.is_empty(), "no frame kept");
+    let last = frames.last().map(|b| b.num_rows()).unwrap_or(0);
+    assert!(last > 0);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
 fn pyarrow_and_the_mcap_package_read_the_records() {
     let python = std::env::var("PLUGFLOW_PYTHON").unwrap_or_else(|_| {
         panic!("set PLUGFLOW_PYTHON to a Python with pyarrow and mcap installed (`make test` does: .venv/bin/python)")

@@ -51,6 +51,8 @@ pub struct Provenance {
     pub scene_toml: String,
     pub manifest_json: String,
     pub classes: Vec<String>,
+    /// Whether the scene has walls (and the thermo series their columns).
+    pub walls: bool,
 }
 
 /// A directory of Parquet parts that together form one dataset (Hive/Spark style, read as one table by pyarrow,
@@ -246,8 +248,25 @@ pub struct Recorder {
     state: RecorderState,
 }
 
+/// The wall columns of the thermo series (scenes with walls): pair force on each wall's points now, and the
+/// bounce-back impulse each has received since the start.
+pub const WALL_COLUMNS: [&str; 12] = [
+    "wall_force_lower_x",
+    "wall_force_lower_y",
+    "wall_force_lower_z",
+    "wall_force_upper_x",
+    "wall_force_upper_y",
+    "wall_force_upper_z",
+    "wall_impulse_lower_x",
+    "wall_impulse_lower_y",
+    "wall_impulse_lower_z",
+    "wall_impulse_upper_x",
+    "wall_impulse_upper_y",
+    "wall_impulse_upper_z",
+];
+
 /// Units of the `thermo.parquet` columns.
-fn thermo_units(species: &[String]) -> BTreeMap<String, String> {
+fn thermo_units(species: &[String], walls: bool) -> BTreeMap<String, String> {
     let mut u: BTreeMap<String, String> = [
         ("step", "1"),
         ("time", "tau"),
@@ -263,11 +282,21 @@ fn thermo_units(species: &[String]) -> BTreeMap<String, String> {
     for name in species {
         u.insert(format!("bounce_{name}"), "1 (cumulative)".into());
     }
+    if walls {
+        for name in WALL_COLUMNS {
+            let unit = if name.contains("force") {
+                "kT/r_c"
+            } else {
+                "m r_c/tau (cumulative)"
+            };
+            u.insert(name.to_string(), unit.into());
+        }
+    }
     u
 }
 
 /// Arrow schema of `thermo.parquet`.
-fn thermo_schema(species: &[String]) -> SchemaRef {
+fn thermo_schema(species: &[String], walls: bool) -> SchemaRef {
     let mut fields = vec![
         Field::new("step", DataType::UInt64, false),
         Field::new("time", DataType::Float64, false),
@@ -283,6 +312,11 @@ fn thermo_schema(species: &[String]) -> SchemaRef {
             DataType::UInt64,
             false,
         ));
+    }
+    if walls {
+        for name in WALL_COLUMNS {
+            fields.push(Field::new(name, DataType::Float64, false));
+        }
     }
     Arc::new(Schema::new(fields))
 }
@@ -353,9 +387,9 @@ impl Recorder {
             )?,
             thermo: PartitionedParquet::new(
                 dir.join("thermo.parquet"),
-                thermo_schema(species),
+                thermo_schema(species, meta.walls),
                 meta,
-                thermo_units(species),
+                thermo_units(species, meta.walls),
                 state.thermo_parts,
             )?,
             schema,
@@ -452,13 +486,25 @@ fn thermo_batch(
         f(&|r| r.momentum[1]),
         f(&|r| r.momentum[2]),
     ];
-    let species = schema.fields().len() - 7;
+    let species = rows.first().map_or(0, |r| r.bounce_backs.len());
     for k in 0..species {
         columns.push(Arc::new(UInt64Array::from(
             rows.iter()
                 .map(|r| r.bounce_backs.get(k).copied().unwrap_or(0))
                 .collect::<Vec<_>>(),
         )));
+    }
+    if schema.fields().len() > 7 + species {
+        for c in 0..12 {
+            let (which, side, a) = (c / 6, (c / 3) % 2, c % 3);
+            columns.push(f(&|r| {
+                if which == 0 {
+                    r.wall_force[side][a]
+                } else {
+                    r.wall_impulse[side][a]
+                }
+            }));
+        }
     }
     RecordBatch::try_new(schema, columns)
 }

@@ -4,7 +4,7 @@
 //! ([`CheckpointHeader`]: step, particle and species counts, the scene's trajectory hash, and whatever the caller
 //! keeps beside the engine: recorder positions, run statistics), then the arrays id (u32), species (u16),
 //! position, velocity, force and list-build position (f64, x then y then z, each n long), bounce-backs (u64, one
-//! per species) and wall impulse (3 × f64), and finally the SHA-256 of everything before it. Files are written to
+//! per species) and wall impulse (lower then upper wall, 2 × 3 f64), and finally the SHA-256 of everything before it. Files are written to
 //! a temporary name and renamed, so a crash leaves the previous checkpoint whole.
 
 use std::io::Write;
@@ -90,6 +90,7 @@ pub fn write(
     state
         .wall_impulse
         .iter()
+        .flatten()
         .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
     let digest = Sha256::digest(&buf);
     buf.extend_from_slice(&digest);
@@ -135,7 +136,7 @@ pub fn read(path: &Path) -> Result<(CheckpointHeader, EngineState), CheckpointEr
         })?;
     let n = header.particles as usize;
     let k = header.species as usize;
-    let need = header_end + n * (4 + 2 + 12 * 8) + k * 8 + 24 + 32;
+    let need = header_end + n * (4 + 2 + 12 * 8) + k * 8 + 48 + 32;
     if buf.len() != need {
         return Err(truncated(need));
     }
@@ -157,13 +158,13 @@ pub fn read(path: &Path) -> Result<(CheckpointHeader, EngineState), CheckpointEr
     particles.force = c.triple(n);
     let reference = c.triple(n);
     let bounce_backs = c.take(k, |b| u64::from_le_bytes(eight(b)), 8);
-    let w = c.f64s(3);
+    let w = c.f64s(6);
     let state = EngineState {
         step: header.step,
         particles,
         reference,
         bounce_backs,
-        wall_impulse: [w[0], w[1], w[2]],
+        wall_impulse: [[w[0], w[1], w[2]], [w[3], w[4], w[5]]],
     };
     Ok((header, state))
 }

@@ -35,7 +35,7 @@ pub struct Engine {
     bounce: Option<BounceBack>,
     /// Bounce-backs so far, per species, and the momentum they gave the walls.
     bounce_counts: Vec<u64>,
-    wall_impulse: [f64; 3],
+    wall_impulse: [[f64; 3]; 2],
     mass: Vec<f64>,
     /// Particles that are integrated (all but the frozen wall points): the temperature's degrees of freedom.
     mobile: usize,
@@ -58,7 +58,7 @@ pub struct EngineState {
     pub particles: Particles,
     pub reference: [Vec<f64>; 3],
     pub bounce_backs: Vec<u64>,
-    pub wall_impulse: [f64; 3],
+    pub wall_impulse: [[f64; 3]; 2],
 }
 
 /// Seconds of wall time per phase of the step, for performance work (`summary.json` → `phase_seconds`).
@@ -156,7 +156,7 @@ impl Engine {
             body: scene.body.clone(),
             bounce,
             bounce_counts: vec![0; scene.species.len()],
-            wall_impulse: [0.0; 3],
+            wall_impulse: [[0.0; 3]; 2],
             mass: scene.species.iter().map(|s| s.mass).collect(),
             mobile,
             lambda,
@@ -298,9 +298,9 @@ impl Engine {
         &self.bounce_counts
     }
 
-    /// The momentum bounce-backs have given the walls so far (the part of the wall stress that is not a pair
-    /// force; the rest is the force on the wall points).
-    pub fn wall_impulse(&self) -> [f64; 3] {
+    /// The momentum bounce-backs have given the lower and the upper wall so far (the part of the wall stress
+    /// that is not a pair force; the rest is the force on the wall points).
+    pub fn wall_impulse(&self) -> [[f64; 3]; 2] {
         self.wall_impulse
     }
 
@@ -411,8 +411,18 @@ impl Engine {
         let p = &self.particles;
         let mut twice_kinetic = 0.0;
         let mut momentum = [0.0; 3];
+        let mut wall_force = [[0.0; 3]; 2];
+        let half = 0.5 * self.simbox.lengths()[1];
         for i in 0..p.len() {
-            let m = self.species[p.species[i] as usize].mass;
+            let sp = &self.species[p.species[i] as usize];
+            if sp.frozen {
+                let side = (p.pos[1][i] > half) as usize;
+                for a in 0..3 {
+                    wall_force[side][a] += p.force[a][i];
+                }
+                continue;
+            }
+            let m = sp.mass;
             let (vx, vy, vz) = (p.vel[0][i], p.vel[1][i], p.vel[2][i]);
             twice_kinetic += m * (vx * vx + vy * vy + vz * vz);
             momentum[0] += m * vx;
@@ -427,6 +437,8 @@ impl Engine {
             pressure: (twice_kinetic + self.pair_forces.virial()) / (3.0 * self.simbox.volume()),
             momentum,
             bounce_backs: self.bounce_counts.clone(),
+            wall_force,
+            wall_impulse: self.wall_impulse,
         }
     }
 

@@ -177,7 +177,10 @@ pub fn continue_run(
         let step = engine.step_count();
         let sampled = is_sample_step(scene, 0, step);
         let reported = step.is_multiple_of(out.thermo_interval) || step == last;
-        if sampled || reported {
+        // Stability is checked every sample interval from the start, so that a blow-up is caught within a few
+        // steps (and named), not at the next thermo row.
+        let checked = step.is_multiple_of(out.sample_interval);
+        if sampled || reported || checked {
             let s = engine.thermo();
             // The row goes out before the stability check, so a failing run's last row shows what went wrong.
             if reported {

@@ -20,6 +20,11 @@ pub struct ThermoSample {
     pub momentum: [f64; 3],
     /// Bounce-backs since the start of the run, per species in scene order (zeros without walls).
     pub bounce_backs: Vec<u64>,
+    /// The pair forces on the frozen points of the lower and the upper wall now (kT/r_c), and the momentum
+    /// bounce-backs have given each since the start (m·r_c/τ). Together they give the wall stress: the force
+    /// plus the impulse's rate, over the wall area.
+    pub wall_force: [[f64; 3]; 2],
+    pub wall_impulse: [[f64; 3]; 2],
 }
 
 /// Mean and block-averaged standard error of a series.

@@ -93,7 +93,7 @@ impl BounceBack {
 
     /// Applies bounce-back after a drift of `dt` with the (half-kicked) velocities that made it, adding the
     /// number of particles bounced to `counts[species]` and the momentum they gave the walls (2·m·v each, for
-    /// particle masses `mass[species]`) to `impulse`.
+    /// particle masses `mass[species]`) to `impulse[0]` (lower wall) or `impulse[1]` (upper wall).
     ///
     /// The particle came from r_old = r − Δt·v, which was in the channel. Its path is followed back to the
     /// surface crossing r_c (bisection on the vertical clearance, which also finds the flank of a square well),
@@ -105,7 +105,7 @@ impl BounceBack {
         dt: f64,
         mass: &[f64],
         counts: &mut [u64],
-        impulse: &mut [f64; 3],
+        impulse: &mut [[f64; 3]; 2],
     ) {
         let c = &self.channel;
         let (lo, hi) = (c.ridge_top(), c.ly - c.ridge_top());
@@ -149,9 +149,10 @@ impl BounceBack {
                 };
                 r
             };
+            let side = (put[1] > 0.5 * c.ly) as usize;
             for a in 0..3 {
                 p.pos[a][i] = put[a];
-                impulse[a] += 2.0 * mass[s] * p.vel[a][i];
+                impulse[side][a] += 2.0 * mass[s] * p.vel[a][i];
                 p.vel[a][i] = -p.vel[a][i];
             }
             counts[s] += 1;

@@ -158,11 +158,11 @@ fn a_particle_driven_into_a_planar_wall_is_mirrored_and_reversed() {
     // Upper wall, crossing at y = 11.
     p.push(1, 0, [5.0, 11.01, 1.0], [0.0, 3.0, 0.0]);
     let mut counts = vec![0];
-    let mut impulse = [0.0; 3];
+    let mut impulse = [[0.0; 3]; 2];
     b.apply(&mut p, 0.01, &[2.0], &mut counts, &mut impulse);
     assert_eq!(counts, [2]);
-    // 2·m·v of each: m = 2, v = (2, −5, 1) and (0, 3, 0).
-    assert_eq!(impulse, [8.0, -8.0, 4.0]);
+    // 2·m·v of each: m = 2, v = (2, −5, 1) into the lower wall and (0, 3, 0) into the upper one.
+    assert_eq!(impulse, [[8.0, -20.0, 4.0], [0.0, 12.0, 0.0]]);
     let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
     assert!(close(p.pos[1][0], 1.02), "y = {}", p.pos[1][0]);
     // The reversed remainder of the path: the crossing is at 3/5 of the step, the last 2/5 run backwards.
