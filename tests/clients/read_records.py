@@ -1,5 +1,5 @@
-"""Reads a plugflow run directory with real clients, as a user sharing the data would: pyarrow for the Parquet
-datasets, the official `mcap` package for the trajectory. Exits non-zero (with a message) when the documented
+"""Reads a plugflow run directory with real clients, as a user sharing the data would: pyarrow and DuckDB for the
+Parquet datasets, the official `mcap` package for the trajectory. Exits non-zero (with a message) when the documented
 columns, row counts or message counts are not there.
 
 usage: read_records.py RUN_DIR EXPECTED_ROWS EXPECTED_FRAMES
@@ -9,6 +9,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 from mcap.reader import make_reader
@@ -51,5 +52,9 @@ assert counts["/thermo"] >= 2, f"MCAP /thermo: {counts['/thermo']}"
 assert first_frame.column_names == table.column_names, "MCAP frame columns differ from Parquet"
 assert "scene" in metadata.get("plugflow", {}), "MCAP metadata record 'plugflow' lacks the scene"
 
-print(f"pyarrow: {table.num_rows} rows x {table.num_columns} columns in particles.parquet; "
+count, steps = duckdb.sql(
+    f"select count(*), count(distinct step) from read_parquet('{run}/particles.parquet/*.parquet')").fetchall()[0]
+assert (count, steps) == (rows, frames), f"DuckDB counts {count} rows in {steps} frames"
+
+print(f"pyarrow and DuckDB: {table.num_rows} rows x {table.num_columns} columns in particles.parquet; "
       f"mcap: {dict(counts)}")
