@@ -181,7 +181,17 @@ fn advance(
         .num_threads(threads)
         .build()
         .context("starting threads")?;
-    let summary = pool.install(|| session::execute(scene, out, threads, quiet, resume))?;
+    let summary = match pool.install(|| session::execute(scene, out, threads, quiet, resume)) {
+        Ok(summary) => summary,
+        Err(e) => {
+            // A failure before the step loop (wall generation, a bad checkpoint) leaves its reason too.
+            let error = out.join("error.txt");
+            if out.is_dir() && !error.exists() {
+                let _ = rundir::write_atomic(&error, format!("{e:#}\n").as_bytes());
+            }
+            return Err(e);
+        }
+    };
     if !quiet {
         eprintln!(
             "{} particles × {} steps in {:.2} s ({:.3e} particle-steps/s, {} threads): kT = {:.4} ± {:.4}, \

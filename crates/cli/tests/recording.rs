@@ -50,6 +50,16 @@ fn plugflow(args: &[&str]) -> std::process::Output {
     out
 }
 
+/// Runs plugflow expecting it to fail, and returns what it said.
+fn failing(args: &[&str]) -> String {
+    let out = Command::new(BIN).args(args).output().expect("run plugflow");
+    assert!(
+        !out.status.success(),
+        "plugflow {args:?} should have failed"
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 fn simulate(out: &Path, steps: u64) {
     let (steps, scene) = (steps.to_string(), scene());
     let mut args = vec![
@@ -218,31 +228,17 @@ fn truncated_or_corrupt_files_give_clear_errors() {
     let mut bad = bytes.clone();
     bad[bytes.len() / 2] ^= 1;
     std::fs::write(&ckpt, &bad).expect("corrupt");
-    let out = Command::new(BIN)
-        .args([
-            "resume",
-            dir.to_str().expect("path"),
-            "--steps",
-            "700",
-            "--quiet",
-        ])
-        .output()
-        .expect("run");
-    assert!(!out.status.success());
-    let msg = String::from_utf8_lossy(&out.stderr);
+    let resume = [
+        "resume",
+        dir.to_str().expect("path"),
+        "--steps",
+        "700",
+        "--quiet",
+    ];
+    let msg = failing(&resume);
     assert!(msg.contains("checkpoint is corrupt"), "{msg}");
     std::fs::write(&ckpt, &bytes[..bytes.len() - 100]).expect("truncate");
-    let out = Command::new(BIN)
-        .args([
-            "resume",
-            dir.to_str().expect("path"),
-            "--steps",
-            "700",
-            "--quiet",
-        ])
-        .output()
-        .expect("run");
-    let msg = String::from_utf8_lossy(&out.stderr);
+    let msg = failing(&resume);
     assert!(msg.contains("checkpoint is truncated"), "{msg}");
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -250,24 +246,20 @@ fn truncated_or_corrupt_files_give_clear_errors() {
 #[test]
 fn a_blown_up_run_keeps_its_records_and_says_why() {
     let dir = scratch("blown-up");
-    let out = Command::new(BIN)
-        .args([
-            "simulate",
-            scene().to_str().expect("path"),
-            "--out",
-            dir.to_str().expect("path"),
-            "--steps",
-            "2000",
-            "--quiet",
-            "--set",
-            "run.dt=0.3",
-            "--set",
-            "output.frame_interval=5",
-        ])
-        .output()
-        .expect("run");
-    assert!(!out.status.success(), "Δt = 0.3 should blow up");
-    let msg = String::from_utf8_lossy(&out.stderr);
+    let scene = scene();
+    let msg = failing(&[
+        "simulate",
+        scene.to_str().expect("path"),
+        "--out",
+        dir.to_str().expect("path"),
+        "--steps",
+        "2000",
+        "--quiet",
+        "--set",
+        "run.dt=0.3",
+        "--set",
+        "output.frame_interval=5",
+    ]);
     assert!(
         msg.contains("became unstable at step") && msg.contains("reduce run.dt"),
         "{msg}"
