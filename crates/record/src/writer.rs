@@ -329,9 +329,11 @@ impl Recorder {
         species: &[String],
         walls: Option<RecordBatch>,
     ) -> Result<Self, RecordError> {
+        // An earlier run in the same directory must not leave records that look like this run's.
         for stale in ["particles.parquet", "thermo.parquet"] {
             let _ = std::fs::remove_dir_all(dir.join(stale));
         }
+        let _ = std::fs::remove_file(dir.join("walls.parquet"));
         let mut r = Self::open(dir, meta, species, RecorderState::default(), Vec::new())?;
         if let Some(batch) = walls {
             write_single_parquet(&dir.join("walls.parquet"), &batch, meta)?;
