@@ -57,12 +57,16 @@ impl RunDir {
         let path = dir.join("thermo.csv");
         let text =
             fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        // A run killed mid-write leaves a torn last line, without its newline: only complete lines count.
+        let complete = match text.rfind('\n') {
+            Some(end) => &text[..=end],
+            None => "",
+        };
         let mut kept = String::new();
-        for (k, line) in text.lines().enumerate() {
+        for (k, line) in complete.lines().enumerate() {
             let row_step = line.split(',').next().and_then(|f| f.parse::<u64>().ok());
-            // The header, and complete rows up to the checkpoint (a torn last line has no newline after it).
-            if k == 0 || row_step.is_some_and(|s| s <= step) && text.contains(&format!("{line}\n"))
-            {
+            // The header, and the rows up to the checkpoint.
+            if k == 0 || row_step.is_some_and(|s| s <= step) {
                 kept += line;
                 kept.push('\n');
             }
