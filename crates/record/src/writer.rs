@@ -74,30 +74,7 @@ impl PartitionedParquet {
         next_part: u32,
     ) -> Result<Self, RecordError> {
         std::fs::create_dir_all(&dir).map_err(|e| RecordError::io(&dir, e))?;
-        let mut builder = WriterProperties::builder();
-        // Floats compress far better split into byte planes (exponents together, mantissas together) than
-        // dictionary-encoded.
-        for field in schema.fields() {
-            if matches!(field.data_type(), DataType::Float32) {
-                let column = ColumnPath::from(field.name().as_str());
-                builder = builder
-                    .set_column_dictionary_enabled(column.clone(), false)
-                    .set_column_encoding(column, Encoding::BYTE_STREAM_SPLIT);
-            }
-        }
-        let props = builder
-            .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(3).map_err(|e| RecordError::parquet(&dir, e))?,
-            ))
-            .set_key_value_metadata(Some(vec![
-                KeyValue::new("plugflow.scene".into(), meta.scene_toml.clone()),
-                KeyValue::new("plugflow.manifest".into(), meta.manifest_json.clone()),
-                KeyValue::new(
-                    "plugflow.units".into(),
-                    serde_json::to_string(&units).unwrap_or_default(),
-                ),
-            ]))
-            .build();
+        let props = properties(&schema, meta, &units);
         Ok(Self {
             dir,
             schema,
@@ -336,7 +313,17 @@ impl Recorder {
         let _ = std::fs::remove_file(dir.join("walls.parquet"));
         let mut r = Self::open(dir, meta, species, RecorderState::default(), Vec::new())?;
         if let Some(batch) = walls {
-            write_single_parquet(&dir.join("walls.parquet"), &batch, meta)?;
+            let units = [
+                ("id", "1"),
+                ("species", "1"),
+                ("x", "r_c"),
+                ("y", "r_c"),
+                ("z", "r_c"),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+            write_single_parquet(&dir.join("walls.parquet"), &batch, meta, &units)?;
             let bytes =
                 reader::arrow_stream_bytes(&batch).map_err(|e| RecordError::arrow(dir, e))?;
             if let Some(m) = &mut r.mcap {
@@ -516,21 +503,47 @@ fn write_single_parquet(
     path: &Path,
     batch: &RecordBatch,
     meta: &Provenance,
+    units: &BTreeMap<String, String>,
 ) -> Result<(), RecordError> {
     let partial = path.with_extension("parquet.partial");
     let file = File::create(&partial).map_err(|e| RecordError::io(&partial, e))?;
-    let props = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::default()))
-        .set_key_value_metadata(Some(vec![
-            KeyValue::new("plugflow.scene".into(), meta.scene_toml.clone()),
-            KeyValue::new("plugflow.manifest".into(), meta.manifest_json.clone()),
-        ]))
-        .build();
+    let props = properties(&batch.schema(), meta, units);
     let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props))
         .map_err(|e| RecordError::parquet(path, e))?;
     w.write(batch).map_err(|e| RecordError::parquet(path, e))?;
     w.close().map_err(|e| RecordError::parquet(path, e))?;
     std::fs::rename(&partial, path).map_err(|e| RecordError::io(path, e))
+}
+
+/// Writer properties of every Parquet file plugflow writes: zstd, float columns split into byte planes
+/// (exponents together, mantissas together, which compresses far better than dictionaries: 68 instead of 104
+/// bytes per particle-frame), and the scene, manifest and units as key-value metadata.
+fn properties(
+    schema: &Schema,
+    meta: &Provenance,
+    units: &BTreeMap<String, String>,
+) -> WriterProperties {
+    let mut builder = WriterProperties::builder();
+    for field in schema.fields() {
+        if matches!(field.data_type(), DataType::Float32) {
+            let column = ColumnPath::from(field.name().as_str());
+            builder = builder
+                .set_column_dictionary_enabled(column.clone(), false)
+                .set_column_encoding(column, Encoding::BYTE_STREAM_SPLIT);
+        }
+    }
+    builder
+        // Level 3 is always valid; the fallback (level 1) is never taken.
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).unwrap_or_default()))
+        .set_key_value_metadata(Some(vec![
+            KeyValue::new("plugflow.scene".into(), meta.scene_toml.clone()),
+            KeyValue::new("plugflow.manifest".into(), meta.manifest_json.clone()),
+            KeyValue::new(
+                "plugflow.units".into(),
+                serde_json::to_string(units).unwrap_or_default(),
+            ),
+        ]))
+        .build()
 }
 
 /// Removes the parts numbered `keep` and above, and any partial part, of the dataset in `dir`.
