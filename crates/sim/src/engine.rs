@@ -36,7 +36,6 @@ pub struct Engine {
     /// Bounce-backs so far, per species, and the momentum they gave the walls.
     bounce_counts: Vec<u64>,
     wall_impulse: [[f64; 3]; 2],
-    mass: Vec<f64>,
     /// Particles that are integrated (all but the frozen wall points): the temperature's degrees of freedom.
     mobile: usize,
     lambda: f64,
@@ -129,10 +128,13 @@ impl Engine {
         let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
         list.exclude_frozen_pairs(frozen.clone());
         let Integrator::GrootWarren { lambda } = scene.integrator;
-        let bounce = scene
-            .walls
-            .as_ref()
-            .map(|w| BounceBack::new(w.channel, frozen.iter().map(|f| !f).collect()));
+        let bounce = scene.walls.as_ref().map(|w| {
+            BounceBack::new(
+                w.channel,
+                frozen.iter().map(|f| !f).collect(),
+                scene.species.iter().map(|s| s.mass).collect(),
+            )
+        });
         let mobile = particles
             .species
             .iter()
@@ -157,7 +159,6 @@ impl Engine {
             bounce,
             bounce_counts: vec![0; scene.species.len()],
             wall_impulse: [[0.0; 3]; 2],
-            mass: scene.species.iter().map(|s| s.mass).collect(),
             mobile,
             lambda,
             dt: scene.dt,
@@ -273,7 +274,6 @@ impl Engine {
             bounce.apply(
                 &mut self.particles,
                 dt,
-                &self.mass,
                 &mut self.bounce_counts,
                 &mut self.wall_impulse,
             );

@@ -78,13 +78,18 @@ pub fn generate_points(scene: &Scene, walls: &Walls) -> Result<Vec<[f64; 3]>, Si
 #[derive(Clone, Debug)]
 pub struct BounceBack {
     channel: Channel,
-    /// Per species: whether it bounces (every mobile species; frozen ones never move).
+    /// Per species: whether it bounces (every mobile species; frozen ones never move), and its mass.
     bounces: Vec<bool>,
+    mass: Vec<f64>,
 }
 
 impl BounceBack {
-    pub fn new(channel: Channel, bounces: Vec<bool>) -> Self {
-        Self { channel, bounces }
+    pub fn new(channel: Channel, bounces: Vec<bool>, mass: Vec<f64>) -> Self {
+        Self {
+            channel,
+            bounces,
+            mass,
+        }
     }
 
     pub fn channel(&self) -> &Channel {
@@ -92,8 +97,7 @@ impl BounceBack {
     }
 
     /// Applies bounce-back after a drift of `dt` with the (half-kicked) velocities that made it, adding the
-    /// number of particles bounced to `counts[species]` and the momentum they gave the walls (2·m·v each, for
-    /// particle masses `mass[species]`) to `impulse[0]` (lower wall) or `impulse[1]` (upper wall).
+    /// number of particles bounced to `counts[species]` and the momentum they gave the walls (2·m·v each) to `impulse[0]` (lower wall) or `impulse[1]` (upper wall).
     ///
     /// The particle came from r_old = r − Δt·v, which was in the channel. Its path is followed back to the
     /// surface crossing r_c (bisection on the vertical clearance, which also finds the flank of a square well),
@@ -103,7 +107,6 @@ impl BounceBack {
         &self,
         p: &mut Particles,
         dt: f64,
-        mass: &[f64],
         counts: &mut [u64],
         impulse: &mut [[f64; 3]; 2],
     ) {
@@ -152,7 +155,7 @@ impl BounceBack {
             let side = (put[1] > 0.5 * c.ly) as usize;
             for a in 0..3 {
                 p.pos[a][i] = put[a];
-                impulse[side][a] += 2.0 * mass[s] * p.vel[a][i];
+                impulse[side][a] += 2.0 * self.mass[s] * p.vel[a][i];
                 p.vel[a][i] = -p.vel[a][i];
             }
             counts[s] += 1;

@@ -151,7 +151,7 @@ fn a_particle_driven_into_a_planar_wall_is_mirrored_and_reversed() {
         thickness: 1.0,
         ly: 12.0,
     };
-    let b = BounceBack::new(c, vec![true]);
+    let b = BounceBack::new(c, vec![true], vec![2.0]);
     let mut p = Particles::default();
     // Drifted by Δt·v = (0.02, −0.05, 0.01) from (3, 1.03, 2) to (3.02, 0.98, 2.01): 0.02 past the surface.
     p.push(0, 0, [3.02, 0.98, 2.01], [2.0, -5.0, 1.0]);
@@ -159,7 +159,7 @@ fn a_particle_driven_into_a_planar_wall_is_mirrored_and_reversed() {
     p.push(1, 0, [5.0, 11.01, 1.0], [0.0, 3.0, 0.0]);
     let mut counts = vec![0];
     let mut impulse = [[0.0; 3]; 2];
-    b.apply(&mut p, 0.01, &[2.0], &mut counts, &mut impulse);
+    b.apply(&mut p, 0.01, &mut counts, &mut impulse);
     assert_eq!(counts, [2]);
     // 2·m·v of each: m = 2, v = (2, −5, 1) into the lower wall and (0, 3, 0) into the upper one.
     assert_eq!(impulse, [[8.0, -20.0, 4.0], [0.0, 12.0, 0.0]]);
