@@ -322,13 +322,33 @@ fn describe(scene: &Scene) -> String {
             scene.free_volume()
         );
     }
+    for sp in scene.species.iter().filter(|s| s.radius > 0.0) {
+        let volume = sp.count as f64 * plugflow_sim::scene::sphere_volume(sp.radius);
+        s += &format!(
+            "{}: φ_free = {:.4} (of the free volume {:.1}), φ_box = {:.4} (of the box)\n",
+            sp.name,
+            volume / scene.free_volume(),
+            scene.free_volume(),
+            volume / scene.simbox.volume()
+        );
+    }
+    let radius: Vec<f64> = scene.species.iter().map(|s| s.radius).collect();
+    let ranges = plugflow_sim::scene::NeighborRanges::new(&radius, &scene.pairs, &scene.contacts);
     s += &format!(
-        "{} steps of dt = {} ({:?}), neighbour skin {}, interaction range {}\n",
+        "{} steps of dt = {} ({:?}), neighbour skin {}, point-pair range {}{}\n",
         scene.steps,
         scene.dt,
         scene.integrator,
         scene.skin,
-        scene.pairs.max_range()
+        ranges.point_cutoff,
+        if ranges.range.iter().any(|&r| r > 0.0) {
+            format!(
+                ", longest colloid-pair range {}",
+                ranges.range.iter().copied().fold(0.0, f64::max)
+            )
+        } else {
+            String::new()
+        }
     );
     s
 }

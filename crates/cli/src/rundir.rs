@@ -11,10 +11,16 @@ use plugflow_sim::profile::SlabProfile;
 use plugflow_sim::run::RunSummary;
 use plugflow_sim::thermo::ThermoSample;
 
+fn temperature_indices(scene: &Scene) -> Vec<usize> {
+    scene.temperature_columns().into_iter().map(|(k, _)| k).collect()
+}
+
 pub struct RunDir {
     dir: PathBuf,
     thermo: BufWriter<File>,
     bounce_columns: bool,
+    /// Species whose own temperature gets a column (see `Scene::temperature_columns`).
+    temperatures: Vec<usize>,
 }
 
 impl RunDir {
@@ -30,6 +36,9 @@ impl RunDir {
         let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut thermo = BufWriter::new(file);
         write!(thermo, "step,time,kT,pressure,px,py,pz")?;
+        for (_, name) in scene.temperature_columns() {
+            write!(thermo, ",kT_{name}")?;
+        }
         // Cumulative bounce-backs per species, for scenes that have walls to bounce from.
         let bounce_columns = scene.walls.is_some();
         if bounce_columns {
@@ -45,6 +54,7 @@ impl RunDir {
             dir: dir.to_path_buf(),
             thermo,
             bounce_columns,
+            temperatures: temperature_indices(scene),
         })
     }
 
@@ -80,6 +90,7 @@ impl RunDir {
             dir: dir.to_path_buf(),
             thermo: BufWriter::new(file),
             bounce_columns: scene.walls.is_some(),
+            temperatures: temperature_indices(scene),
         })
     }
 
@@ -90,6 +101,9 @@ impl RunDir {
             "{},{},{},{},{:e},{:e},{:e}",
             s.step, s.time, s.kt, s.pressure, px, py, pz
         )?;
+        for &k in &self.temperatures {
+            write!(self.thermo, ",{}", s.species_kt[k])?;
+        }
         if self.bounce_columns {
             for b in &s.bounce_backs {
                 write!(self.thermo, ",{b}")?;

@@ -161,8 +161,20 @@ pub fn execute(
             scene.output.profile_bin_width,
             scene.species.len(),
         );
+        let engine = Engine::new(scene)?;
+        if let Some(p) = engine.packing() {
+            let json = serde_json::to_string_pretty(p)?;
+            crate::rundir::write_atomic(&out.join("packing.json"), json.as_bytes())?;
+            if !quiet {
+                eprintln!(
+                    "packed {} colloids in {:.1} s: φ_free = {:.4}, φ_box = {:.4}, Q6 = {:.3} (fcc 0.575, random ≈ 0), \
+                     {} FIRE iterations, smallest gaps {:.1e} R (colloids) and {:.1e} R (walls)",
+                    p.count, p.seconds, p.phi_free, p.phi_box, p.q6, p.iterations, p.min_gap, p.min_wall_gap
+                );
+            }
+        }
         (
-            Engine::new(scene)?,
+            engine,
             RunState::default(),
             None,
             profile,
@@ -178,6 +190,7 @@ pub fn execute(
         manifest_json: manifest.to_json(),
         classes,
         walls: scene.walls.is_some(),
+        temperatures: scene.temperature_columns(),
     };
     let recorder = match recorder_state {
         Some(state) => Recorder::resume(out, &provenance, &names, state, engine.step_count())?,

@@ -122,6 +122,23 @@ impl CellGrid {
         ((x * self.inv_size[a]) as usize).min(self.n[a] - 1)
     }
 
+    /// The cell coordinates (ix, iy, iz) of a wrapped position.
+    #[inline]
+    pub fn coords_of(&self, r: [f64; 3]) -> [usize; 3] {
+        [0, 1, 2].map(|a| self.coord(r[a], a))
+    }
+
+    /// The cell numbered by coordinates (ix, iy, iz).
+    #[inline]
+    pub fn index(&self, c: [usize; 3]) -> usize {
+        (c[0] * self.n[1] + c[1]) * self.n[2] + c[2]
+    }
+
+    /// The widths of a cell along x, y and z.
+    pub fn cell_widths(&self) -> [f64; 3] {
+        self.inv_size.map(|v| 1.0 / v)
+    }
+
     #[inline]
     pub fn cell_of(&self, x: f64, y: f64, z: f64) -> usize {
         (self.coord(x, 0) * self.n[1] + self.coord(y, 1)) * self.n[2] + self.coord(z, 2)

@@ -13,17 +13,22 @@
 //!   pair once, plus the transposed ("incoming") index, so that a force pass can compute each pair once and a
 //!   gather pass can sum every particle's forces in a fixed order, whatever the number of threads.
 //!
+//! - [`ExtendedLists`]: the lists of finite-size particles (colloids), whose reach is two to three times a
+//!   point's; built with the point list, from the same sorted particles. Both kinds are [`PairSlots`].
+//!
 //! Data flows one way: the engine (`plugflow-sim`) owns a [`Particles`] and a [`NeighborList`], asks the list
 //! whether it must be rebuilt after each drift, and hands both to the force kernels of `plugflow-forces`.
 
 mod cells;
 pub mod channel;
+mod extended;
 mod neighbor;
 mod particles;
 mod simbox;
 
 pub use cells::CellGrid;
-pub use neighbor::NeighborList;
+pub use extended::ExtendedLists;
+pub use neighbor::{NeighborList, PairSlots};
 pub use particles::Particles;
 pub use simbox::SimBox;
 

@@ -1,6 +1,6 @@
 use rayon::prelude::*;
 
-use crate::{CellGrid, GeometryError, Particles, SimBox};
+use crate::{CellGrid, ExtendedLists, GeometryError, Particles, SimBox};
 
 /// Rows are built in chunks of this many particles. The chunk size is fixed (not derived from the thread
 /// count) so that the list, and every sum taken over it, is the same whatever the number of threads.
@@ -19,11 +19,32 @@ const BUILD_CHUNK: usize = 512;
 /// most skin/2 past a face), so the periodic image under which a pair was found stays the right one: each slot
 /// stores it as a shift code, and a kernel computes the separation as `x_i − x_j + shift(k)` with no
 /// minimum-image arithmetic per pair.
+///
+/// Finite-size particles (colloids) reach further than points, so they are left out of this list and paired by
+/// the [`ExtendedLists`] it carries (see [`NeighborList::with_extended`]), which are rebuilt with it.
 #[derive(Clone, Debug)]
 pub struct NeighborList {
     cutoff: f64,
     skin: f64,
     grid: CellGrid,
+    slots: PairSlots,
+    reference: [Vec<f64>; 3],
+    builds: u64,
+    /// Per species: `FROZEN` (pairs of two frozen particles are left out) and `EXTENDED` (finite size: paired by
+    /// `extended`, not here).
+    roles: Vec<u8>,
+    extended: Option<ExtendedLists>,
+}
+
+const FROZEN: u8 = 1;
+const EXTENDED: u8 = 2;
+
+/// Pairs stored once each, in rows: the pair slots `row_range(i)` hold the neighbours `j` of particle `i`, each
+/// with the periodic image code under which the pair was found, plus the transposed index (`incoming(j)`: the
+/// slots whose neighbour is `j`). Force kernels store one result per slot and gather each particle's sum in a
+/// fixed order from it.
+#[derive(Clone, Debug)]
+pub struct PairSlots {
     start: Vec<u32>,
     neighbors: Vec<u32>,
     shift_code: Vec<u8>,
@@ -31,10 +52,14 @@ pub struct NeighborList {
     shifts: [[f64; 3]; 27],
     incoming_start: Vec<u32>,
     incoming: Vec<u32>,
-    reference: [Vec<f64>; 3],
-    builds: u64,
-    /// Per species, whether its particles are frozen; pairs of two frozen particles are left out of the list.
-    frozen_species: Vec<bool>,
+}
+
+impl std::ops::Deref for NeighborList {
+    type Target = PairSlots;
+
+    fn deref(&self) -> &PairSlots {
+        &self.slots
+    }
 }
 
 impl NeighborList {
@@ -49,24 +74,42 @@ impl NeighborList {
             cutoff,
             skin,
             grid: CellGrid::new(simbox, cutoff + skin)?,
-            start: vec![0],
-            neighbors: Vec::new(),
-            shift_code: Vec::new(),
-            slot_row: Vec::new(),
-            shifts: shift_table(simbox),
-            incoming_start: vec![0],
-            incoming: Vec::new(),
+            slots: PairSlots::empty(simbox),
             reference: Default::default(),
             builds: 0,
-            frozen_species: Vec::new(),
+            roles: Vec::new(),
+            extended: None,
         })
     }
 
     /// Leaves pairs of two particles of frozen species (`frozen[s]` for species `s`) out of the list: wall
     /// points never move, so the forces between them would be computed only to be thrown away.
     pub fn exclude_frozen_pairs(&mut self, frozen: Vec<bool>) {
-        self.frozen_species = frozen;
+        self.set_role(FROZEN, &frozen);
+    }
+
+    /// Pairs the finite-size species of `extended` through it (built with this list, from the same sorted
+    /// particles) and leaves every pair with one of them out of this list.
+    pub fn with_extended(mut self, extended: ExtendedLists) -> Self {
+        let finite: Vec<bool> = extended.radii().iter().map(|&r| r > 0.0).collect();
+        self.set_role(EXTENDED, &finite);
+        self.extended = Some(extended);
+        self
+    }
+
+    fn set_role(&mut self, role: u8, of_species: &[bool]) {
+        if self.roles.len() < of_species.len() {
+            self.roles.resize(of_species.len(), 0);
+        }
+        for (r, &on) in self.roles.iter_mut().zip(of_species) {
+            *r = if on { *r | role } else { *r & !role };
+        }
         self.builds = 0;
+    }
+
+    /// The lists of the finite-size particles, if the scene has any.
+    pub fn extended(&self) -> Option<&ExtendedLists> {
+        self.extended.as_ref()
     }
 
     pub fn cutoff(&self) -> f64 {
@@ -82,7 +125,215 @@ impl NeighborList {
         self.builds
     }
 
-    /// Number of pair slots (pairs within `cutoff + skin` at the last build).
+    /// The positions at the last build (wrapped, in the particles' current order): with them a checkpoint can
+    /// rebuild exactly this list (see `Engine::restore`).
+    pub fn reference_positions(&self) -> &[Vec<f64>; 3] {
+        &self.reference
+    }
+
+    /// True when some particle has moved more than half the skin since the last build (or there was none).
+    pub fn needs_rebuild(&self, p: &Particles) -> bool {
+        if self.builds == 0 || self.reference[0].len() != p.len() {
+            return true;
+        }
+        let limit = 0.25 * self.skin * self.skin;
+        // A maximum is exact whatever the reduction order, so this parallel test is deterministic.
+        (0..p.len()).into_par_iter().with_min_len(4096).any(|i| {
+            let mut d2 = 0.0;
+            for a in 0..3 {
+                let d = p.pos[a][i] - self.reference[a][i];
+                d2 += d * d;
+            }
+            d2 > limit
+        })
+    }
+
+    /// Wraps the positions into the box, sorts `p` by cell and builds the rows, their image codes and the
+    /// transposed index from the sorted positions.
+    pub fn build(&mut self, simbox: &SimBox, p: &mut Particles) {
+        for a in 0..3 {
+            for x in p.pos[a].iter_mut() {
+                *x = simbox.wrap_far(*x, a);
+            }
+        }
+        let order = self.grid.bin(p);
+        p.permute(&order);
+        let reach2 = (self.cutoff + self.skin).powi(2);
+        let n = p.len();
+        let grid = &self.grid;
+        let shifts = &self.slots.shifts;
+        let mut cell_of = vec![0u32; n];
+        for c in 0..grid.len() {
+            for i in grid.members(c) {
+                cell_of[i] = c as u32;
+            }
+        }
+        let roles: Vec<u8> = if self.roles.iter().any(|&r| r != 0) {
+            p.species
+                .iter()
+                .map(|&s| self.roles.get(s as usize).copied().unwrap_or(0))
+                .collect()
+        } else {
+            vec![0; n]
+        };
+        let roles = &roles;
+        let any_role = roles.iter().any(|&r| r != 0);
+        let [x, y, z] = &p.pos;
+        #[allow(clippy::type_complexity)]
+        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n)
+            .collect::<Vec<_>>()
+            .par_chunks(BUILD_CHUNK)
+            .map(|chunk| {
+                let mut counts = Vec::with_capacity(chunk.len());
+                let mut nbrs = Vec::with_capacity(chunk.len() * 16);
+                let mut codes = Vec::with_capacity(chunk.len() * 16);
+                let mut rows_of = Vec::with_capacity(chunk.len() * 16);
+                for &i in chunk {
+                    let before = nbrs.len();
+                    let c = cell_of[i] as usize;
+                    let (xi, yi, zi) = (x[i], y[i], z[i]);
+                    // Candidates with any of these roles are left out: finite-size ones always, frozen ones from a
+                    // frozen row. A finite-size row takes none at all.
+                    let excluded = EXTENDED | if roles[i] & FROZEN != 0 { FROZEN } else { 0 };
+                    if roles[i] & EXTENDED != 0 {
+                        counts.push(0);
+                        continue;
+                    }
+                    // Branch-free compaction: every candidate is written, and the cursor advances only for those
+                    // within reach. About a quarter are, so a branch here would be mispredicted constantly.
+                    let runs = grid.runs(c);
+                    let candidates = runs
+                        .iter()
+                        .map(|r| grid.run_members(r).len())
+                        .sum::<usize>();
+                    nbrs.resize(before + candidates, 0);
+                    codes.resize(before + candidates, 0);
+                    let (out, out_codes) = (&mut nbrs[before..], &mut codes[before..]);
+                    let mut found = 0;
+                    for (k, run) in runs.iter().enumerate() {
+                        let mut range = grid.run_members(run);
+                        if k == 0 {
+                            // The cell's own run: only the particles after i, so each pair is seen once.
+                            range.start = i + 1;
+                        }
+                        let code = run.code;
+                        let s = shifts[code as usize];
+                        let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
+                        let first = range.start;
+                        let (xr, yr, zr) = (&x[range.clone()], &y[range.clone()], &z[range]);
+                        for (t, ((xj, yj), zj)) in xr.iter().zip(yr).zip(zr).enumerate() {
+                            let (dx, dy, dz) = (xs - xj, ys - yj, zs - zj);
+                            // SAFETY: `found` counts accepted candidates among those visited, so it stays below
+                            // `candidates`, the length of both output slices.
+                            unsafe {
+                                *out.get_unchecked_mut(found) = (first + t) as u32;
+                                *out_codes.get_unchecked_mut(found) = code;
+                            }
+                            let near = dx * dx + dy * dy + dz * dz < reach2;
+                            // A loop-invariant test: the compiler keeps a mask-free loop where no role is set.
+                            found += if any_role {
+                                near & (roles[first + t] & excluded == 0)
+                            } else {
+                                near
+                            } as usize;
+                        }
+                    }
+                    nbrs.truncate(before + found);
+                    codes.truncate(before + found);
+                    counts.push((nbrs.len() - before) as u32);
+                    rows_of.resize(nbrs.len(), i as u32);
+                }
+                (counts, nbrs, codes, rows_of)
+            })
+            .collect();
+        // Concatenate the chunks' rows: offsets first, then every chunk copies into its own part in parallel.
+        let totals: Vec<usize> = rows.iter().map(|r| r.1.len()).collect();
+        let slots: usize = totals.iter().sum();
+        let out = &mut self.slots;
+        out.start.resize(n + 1, 0);
+        out.neighbors.resize(slots, 0);
+        out.shift_code.resize(slots, 0);
+        out.slot_row.resize(slots, 0);
+        let mut base = 0u32;
+        out.start[0] = 0;
+        let mut i = 0;
+        for (counts, ..) in &rows {
+            for &c in counts {
+                base += c;
+                i += 1;
+                out.start[i] = base;
+            }
+        }
+        let mut parts = Vec::with_capacity(rows.len());
+        let (mut nb, mut co, mut ro) = (
+            &mut out.neighbors[..],
+            &mut out.shift_code[..],
+            &mut out.slot_row[..],
+        );
+        for &t in &totals {
+            let (a, rest_nb) = nb.split_at_mut(t);
+            let (b, rest_co) = co.split_at_mut(t);
+            let (c, rest_ro) = ro.split_at_mut(t);
+            parts.push((a, b, c));
+            (nb, co, ro) = (rest_nb, rest_co, rest_ro);
+        }
+        parts.into_par_iter().zip(rows.par_iter()).for_each(
+            |((a, b, c), (_, nbrs, codes, rows_of))| {
+                a.copy_from_slice(nbrs);
+                b.copy_from_slice(codes);
+                c.copy_from_slice(rows_of);
+            },
+        );
+        out.transpose(n);
+        if let Some(ext) = &mut self.extended {
+            ext.build(p, &self.grid, &self.slots.shifts);
+        }
+        for a in 0..3 {
+            self.reference[a].clone_from(&p.pos[a]);
+        }
+        self.builds += 1;
+    }
+}
+
+impl PairSlots {
+    /// No pairs yet, with the image shifts of `simbox`.
+    pub fn empty(simbox: &SimBox) -> Self {
+        Self {
+            start: vec![0],
+            neighbors: Vec::new(),
+            shift_code: Vec::new(),
+            slot_row: Vec::new(),
+            shifts: shift_table(simbox),
+            incoming_start: vec![0],
+            incoming: Vec::new(),
+        }
+    }
+
+    /// Replaces the pairs by `rows` for `n` particles: (i, its neighbours with image codes), in increasing i;
+    /// rows not given are empty.
+    pub(crate) fn set_rows(&mut self, n: usize, rows: &[(u32, Vec<(u32, u8)>)]) {
+        self.start.clear();
+        self.start.resize(n + 1, 0);
+        self.neighbors.clear();
+        self.shift_code.clear();
+        self.slot_row.clear();
+        let mut next = 0;
+        for i in 0..n {
+            self.start[i] = self.neighbors.len() as u32;
+            if let Some((r, row)) = rows.get(next).filter(|(r, _)| *r as usize == i) {
+                for &(j, code) in row {
+                    self.neighbors.push(j);
+                    self.shift_code.push(code);
+                    self.slot_row.push(*r);
+                }
+                next += 1;
+            }
+        }
+        self.start[n] = self.neighbors.len() as u32;
+        self.transpose(n);
+    }
+
+    /// Number of pair slots.
     pub fn pairs(&self) -> usize {
         self.neighbors.len()
     }
@@ -135,164 +386,6 @@ impl NeighborList {
         let j = self.neighbors[slot] as usize;
         let s = self.shift(self.shift_code[slot]);
         [0, 1, 2].map(|a| p.pos[a][i] - p.pos[a][j] + s[a])
-    }
-
-    /// The positions at the last build (wrapped, in the particles' current order): with them a checkpoint can
-    /// rebuild exactly this list (see `Engine::restore`).
-    pub fn reference_positions(&self) -> &[Vec<f64>; 3] {
-        &self.reference
-    }
-
-    /// True when some particle has moved more than half the skin since the last build (or there was none).
-    pub fn needs_rebuild(&self, p: &Particles) -> bool {
-        if self.builds == 0 || self.reference[0].len() != p.len() {
-            return true;
-        }
-        let limit = 0.25 * self.skin * self.skin;
-        // A maximum is exact whatever the reduction order, so this parallel test is deterministic.
-        (0..p.len()).into_par_iter().with_min_len(4096).any(|i| {
-            let mut d2 = 0.0;
-            for a in 0..3 {
-                let d = p.pos[a][i] - self.reference[a][i];
-                d2 += d * d;
-            }
-            d2 > limit
-        })
-    }
-
-    /// Wraps the positions into the box, sorts `p` by cell and builds the rows, their image codes and the
-    /// transposed index from the sorted positions.
-    pub fn build(&mut self, simbox: &SimBox, p: &mut Particles) {
-        for a in 0..3 {
-            for x in p.pos[a].iter_mut() {
-                *x = simbox.wrap_far(*x, a);
-            }
-        }
-        let order = self.grid.bin(p);
-        p.permute(&order);
-        let reach2 = (self.cutoff + self.skin).powi(2);
-        let n = p.len();
-        let grid = &self.grid;
-        let shifts = &self.shifts;
-        let mut cell_of = vec![0u32; n];
-        for c in 0..grid.len() {
-            for i in grid.members(c) {
-                cell_of[i] = c as u32;
-            }
-        }
-        let frozen: Vec<bool> = if self.frozen_species.iter().any(|&f| f) {
-            p.species
-                .iter()
-                .map(|&s| self.frozen_species[s as usize])
-                .collect()
-        } else {
-            vec![false; n]
-        };
-        let frozen = &frozen;
-        let [x, y, z] = &p.pos;
-        #[allow(clippy::type_complexity)]
-        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n)
-            .collect::<Vec<_>>()
-            .par_chunks(BUILD_CHUNK)
-            .map(|chunk| {
-                let mut counts = Vec::with_capacity(chunk.len());
-                let mut nbrs = Vec::with_capacity(chunk.len() * 16);
-                let mut codes = Vec::with_capacity(chunk.len() * 16);
-                let mut rows_of = Vec::with_capacity(chunk.len() * 16);
-                for &i in chunk {
-                    let before = nbrs.len();
-                    let c = cell_of[i] as usize;
-                    let (xi, yi, zi) = (x[i], y[i], z[i]);
-                    let frozen_i = frozen[i];
-                    // Branch-free compaction: every candidate is written, and the cursor advances only for those
-                    // within reach. About a quarter are, so a branch here would be mispredicted constantly.
-                    let runs = grid.runs(c);
-                    let candidates = runs
-                        .iter()
-                        .map(|r| grid.run_members(r).len())
-                        .sum::<usize>();
-                    nbrs.resize(before + candidates, 0);
-                    codes.resize(before + candidates, 0);
-                    let (out, out_codes) = (&mut nbrs[before..], &mut codes[before..]);
-                    let mut found = 0;
-                    for (k, run) in runs.iter().enumerate() {
-                        let mut range = grid.run_members(run);
-                        if k == 0 {
-                            // The cell's own run: only the particles after i, so each pair is seen once.
-                            range.start = i + 1;
-                        }
-                        let code = run.code;
-                        let s = shifts[code as usize];
-                        let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
-                        let first = range.start;
-                        let (xr, yr, zr) = (&x[range.clone()], &y[range.clone()], &z[range]);
-                        for (t, ((xj, yj), zj)) in xr.iter().zip(yr).zip(zr).enumerate() {
-                            let (dx, dy, dz) = (xs - xj, ys - yj, zs - zj);
-                            // SAFETY: `found` counts accepted candidates among those visited, so it stays below
-                            // `candidates`, the length of both output slices.
-                            unsafe {
-                                *out.get_unchecked_mut(found) = (first + t) as u32;
-                                *out_codes.get_unchecked_mut(found) = code;
-                            }
-                            let near = dx * dx + dy * dy + dz * dz < reach2;
-                            // A loop-invariant test: the compiler keeps a mask-free loop for mobile rows.
-                            found += if frozen_i {
-                                near & !frozen[first + t]
-                            } else {
-                                near
-                            } as usize;
-                        }
-                    }
-                    nbrs.truncate(before + found);
-                    codes.truncate(before + found);
-                    counts.push((nbrs.len() - before) as u32);
-                    rows_of.resize(nbrs.len(), i as u32);
-                }
-                (counts, nbrs, codes, rows_of)
-            })
-            .collect();
-        // Concatenate the chunks' rows: offsets first, then every chunk copies into its own part in parallel.
-        let totals: Vec<usize> = rows.iter().map(|r| r.1.len()).collect();
-        let slots: usize = totals.iter().sum();
-        self.start.resize(n + 1, 0);
-        self.neighbors.resize(slots, 0);
-        self.shift_code.resize(slots, 0);
-        self.slot_row.resize(slots, 0);
-        let mut base = 0u32;
-        self.start[0] = 0;
-        let mut i = 0;
-        for (counts, ..) in &rows {
-            for &c in counts {
-                base += c;
-                i += 1;
-                self.start[i] = base;
-            }
-        }
-        let mut parts = Vec::with_capacity(rows.len());
-        let (mut nb, mut co, mut ro) = (
-            &mut self.neighbors[..],
-            &mut self.shift_code[..],
-            &mut self.slot_row[..],
-        );
-        for &t in &totals {
-            let (a, rest_nb) = nb.split_at_mut(t);
-            let (b, rest_co) = co.split_at_mut(t);
-            let (c, rest_ro) = ro.split_at_mut(t);
-            parts.push((a, b, c));
-            (nb, co, ro) = (rest_nb, rest_co, rest_ro);
-        }
-        parts.into_par_iter().zip(rows.par_iter()).for_each(
-            |((a, b, c), (_, nbrs, codes, rows_of))| {
-                a.copy_from_slice(nbrs);
-                b.copy_from_slice(codes);
-                c.copy_from_slice(rows_of);
-            },
-        );
-        self.transpose(n);
-        for a in 0..3 {
-            self.reference[a].clone_from(&p.pos[a]);
-        }
-        self.builds += 1;
     }
 
     fn transpose(&mut self, n: usize) {

@@ -11,12 +11,15 @@
 //!   computes each pair once and stores its force in the pair's slot; a gather pass sums, for every particle, the
 //!   slots of its row minus the slots where it is the neighbour. Each particle's sum has a fixed order, so the
 //!   forces are bit-identical for any number of threads.
+//! - [`contact`]: the colloid–colloid kernel (double layer and lubrication) over the pairs of finite-size
+//!   particles, with its own small table; its result is gathered by the same code.
 
+pub mod contact;
 pub mod noise;
 pub mod pair;
 mod pairwise;
 mod table;
 
 pub use noise::PairNoise;
-pub use pairwise::PairForces;
+pub use pairwise::{Gather, PairForces, SlotForces, stress_components};
 pub use table::{PairEntry, PairTable};

@@ -1,4 +1,4 @@
-use plugflow_core::{NeighborList, Particles};
+use plugflow_core::{PairSlots, Particles};
 use rayon::prelude::*;
 
 use crate::{PairEntry, PairNoise, PairTable};
@@ -8,13 +8,26 @@ use crate::{PairEntry, PairNoise, PairTable};
 const SLOT_CHUNK: usize = 4096;
 const ROW_CHUNK: usize = 512;
 
-/// The pair-force kernel and its scratch space: for every pair slot of the neighbour list, the force on i from j
-/// (as three component arrays) and the pair's virial r_ij·F_ij.
+/// The DPD pair-force kernel and its scratch space; its result is a [`SlotForces`] over the list it was given.
 #[derive(Clone, Debug, Default)]
 pub struct PairForces {
+    out: SlotForces,
+    packed: Vec<Packed>,
+}
+
+/// For every pair slot of a list, the force on i from j (as three component arrays) and the pair's virial
+/// r_ij·F_ij: what a force kernel leaves, and what the gather and the per-particle stress read.
+#[derive(Clone, Debug, Default)]
+pub struct SlotForces {
     force: [Vec<f64>; 3],
     virial: Vec<f64>,
-    packed: Vec<Packed>,
+}
+
+/// Whether [`SlotForces::gather`] overwrites the forces or adds to them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gather {
+    Overwrite,
+    Add,
 }
 
 /// One particle's position, velocity, id and species in one cache line, so that the geometry pass touches one
@@ -33,9 +46,9 @@ impl PairForces {
         Self::default()
     }
 
-    /// Σ over pairs of r_ij·F_ij (trace of the configurational virial), summed in slot order.
-    pub fn virial(&self) -> f64 {
-        self.virial.iter().sum()
+    /// The pair forces of the last [`PairForces::compute`].
+    pub fn result(&self) -> &SlotForces {
+        &self.out
     }
 
     /// Computes every pair force once. `vel` holds the velocities the dissipative force sees (the integrator's
@@ -50,7 +63,7 @@ impl PairForces {
     pub fn compute(
         &mut self,
         table: &PairTable,
-        list: &NeighborList,
+        list: &PairSlots,
         p: &Particles,
         vel: &[Vec<f64>; 3],
         noise: PairNoise,
@@ -70,18 +83,14 @@ impl PairForces {
     fn compute_with(
         &mut self,
         typed: Option<&PairTable>,
-        list: &NeighborList,
+        list: &PairSlots,
         p: &Particles,
         vel: &[Vec<f64>; 3],
         noise: PairNoise,
         inv_sqrt_dt: f64,
         params: impl Fn(u32) -> PairEntry + Sync,
     ) {
-        let slots = list.pairs();
-        for a in 0..3 {
-            self.force[a].resize(slots, 0.0);
-        }
-        self.virial.resize(slots, 0.0);
+        self.out.resize(list.pairs());
         let (_, nbrs) = list.raw_rows();
         let rows = list.slot_rows();
         let codes = list.shift_codes();
@@ -101,11 +110,11 @@ impl PairForces {
                 }
             });
         let packed = &self.packed;
-        let [fx, fy, fz] = &mut self.force;
+        let [fx, fy, fz] = &mut self.out.force;
         fx.par_chunks_mut(SLOT_CHUNK)
             .zip(fy.par_chunks_mut(SLOT_CHUNK))
             .zip(fz.par_chunks_mut(SLOT_CHUNK))
-            .zip(self.virial.par_chunks_mut(SLOT_CHUNK))
+            .zip(self.out.virial.par_chunks_mut(SLOT_CHUNK))
             .enumerate()
             .for_each(|(c, (((fx, fy), fz), w))| {
                 let range = c * SLOT_CHUNK..c * SLOT_CHUNK + fx.len();
@@ -123,24 +132,44 @@ impl PairForces {
             });
     }
 
-    /// The configurational stress of every particle, split by interaction class, from the pair forces of the last
-    /// [`PairForces::compute`] (the positions must not have moved since):
+}
+
+impl SlotForces {
+    /// Room for `slots` results (the values are left to the kernel to write).
+    pub fn resize(&mut self, slots: usize) {
+        for a in 0..3 {
+            self.force[a].resize(slots, 0.0);
+        }
+        self.virial.resize(slots, 0.0);
+    }
+
+    /// The three component arrays and the virial array, one entry per slot, for a kernel to fill.
+    pub fn parts_mut(&mut self) -> (&mut [Vec<f64>; 3], &mut [f64]) {
+        (&mut self.force, &mut self.virial)
+    }
+
+    /// Σ over pairs of r_ij·F_ij (trace of the configurational virial), summed in slot order.
+    pub fn virial(&self) -> f64 {
+        self.virial.iter().sum()
+    }
+
+    /// Adds to `out[class][particle]` the configurational stress of these pair forces (the positions must not
+    /// have moved since they were computed):
     ///
     ///   S_i^{ab} = −½ Σ_j r_ij^a F_ij^b     (units of stress × volume; LAMMPS `compute stress/atom`)
     ///
-    /// with each pair's share going half to i and half to j, as LAMMPS does. `class_of_type[t]` is the class of
-    /// pair type t (from [`PairTable::pair_type`]). The result is indexed `[class][particle]`, each entry the six
-    /// components xx, yy, zz, xy, xz, yz (the forces are central, so the tensor is symmetric). Slots are summed in
-    /// list order, so the result does not depend on the thread count.
-    pub fn stress_per_particle(
+    /// with each pair's share going half to i and half to j, as LAMMPS does. `class_of_pair[s_i·n + s_j]` is the
+    /// class of a pair of species s_i and s_j, n = `species`. Each entry holds the six components xx, yy, zz, xy,
+    /// xz, yz (the forces are central, so the tensor is symmetric). Slots are summed in list order, so the result
+    /// does not depend on the thread count.
+    pub fn add_stress(
         &self,
-        table: &PairTable,
-        list: &NeighborList,
+        list: &PairSlots,
         p: &Particles,
-        class_of_type: &[usize],
-        classes: usize,
-    ) -> Vec<Vec<[f64; 6]>> {
-        let mut out = vec![vec![[0.0; 6]; p.len()]; classes];
+        class_of_pair: &[usize],
+        species: usize,
+        out: &mut [Vec<[f64; 6]>],
+    ) {
         let rows = list.slot_rows();
         let (_, nbrs) = list.raw_rows();
         let [fx, fy, fz] = &self.force;
@@ -148,30 +177,21 @@ impl PairForces {
             let (i, j) = (rows[k] as usize, nbrs[k] as usize);
             let r = list.separation(p, i, k);
             let f = [fx[k], fy[k], fz[k]];
-            let w = [
-                r[0] * f[0],
-                r[1] * f[1],
-                r[2] * f[2],
-                r[0] * f[1],
-                r[0] * f[2],
-                r[1] * f[2],
-            ];
-            let c = class_of_type[table.pair_type(p.species[i], p.species[j]) as usize];
-            for (a, wa) in w.iter().enumerate() {
+            let c = class_of_pair[p.species[i] as usize * species + p.species[j] as usize];
+            for (a, wa) in stress_components(r, f).iter().enumerate() {
                 out[c][i][a] -= 0.5 * wa;
                 out[c][j][a] -= 0.5 * wa;
             }
         }
-        out
     }
 
-    /// Sums each particle's pair forces into `force` (overwriting it): the slots of its own row, minus the slots
-    /// where it is the neighbour, in list order.
-    pub fn gather(&self, list: &NeighborList, force: &mut [Vec<f64>; 3]) {
+    /// Sums each particle's pair forces into `force` (overwriting it or adding to it): the slots of its own row,
+    /// minus the slots where it is the neighbour, in list order.
+    pub fn gather(&self, list: &PairSlots, force: &mut [Vec<f64>; 3], mode: Gather) {
         let [fx, fy, fz] = force;
         let [sx, sy, sz] = &self.force;
         let slots = sx.len();
-        assert!(sy.len() == slots && sz.len() == slots);
+        assert!(sy.len() == slots && sz.len() == slots && list.pairs() == slots);
         fx.par_chunks_mut(ROW_CHUNK)
             .zip(fy.par_chunks_mut(ROW_CHUNK))
             .zip(fz.par_chunks_mut(ROW_CHUNK))
@@ -196,12 +216,34 @@ impl PairForces {
                             f[2] -= sz.get_unchecked(k);
                         }
                     }
-                    fx[local] = f[0];
-                    fy[local] = f[1];
-                    fz[local] = f[2];
+                    match mode {
+                        Gather::Overwrite => {
+                            fx[local] = f[0];
+                            fy[local] = f[1];
+                            fz[local] = f[2];
+                        }
+                        Gather::Add => {
+                            fx[local] += f[0];
+                            fy[local] += f[1];
+                            fz[local] += f[2];
+                        }
+                    }
                 }
             });
     }
+}
+
+/// The products r^a·F^b in the order xx, yy, zz, xy, xz, yz.
+#[inline]
+pub fn stress_components(r: [f64; 3], f: [f64; 3]) -> [f64; 6] {
+    [
+        r[0] * f[0],
+        r[1] * f[1],
+        r[2] * f[2],
+        r[0] * f[1],
+        r[0] * f[2],
+        r[1] * f[2],
+    ]
 }
 
 thread_local! {
@@ -227,7 +269,7 @@ impl Geometry {
     fn gather(
         &mut self,
         typed: Option<&PairTable>,
-        list: &NeighborList,
+        list: &PairSlots,
         packed: &[Packed],
         rows: &[u32],
         nbrs: &[u32],

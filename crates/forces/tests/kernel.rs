@@ -3,7 +3,7 @@
 //! in which particles are stored.
 
 use plugflow_core::{NeighborList, Particles, SimBox};
-use plugflow_forces::{PairForces, PairNoise, PairTable, pair::Dpd};
+use plugflow_forces::{Gather, PairForces, PairNoise, PairTable, pair::Dpd};
 
 const SEED: u64 = 99;
 const STEP: u64 = 12;
@@ -34,12 +34,12 @@ fn kernel_forces(mut p: Particles) -> (Vec<[f64; 3]>, f64) {
     for f in force.iter_mut() {
         f.resize(p.len(), 0.0);
     }
-    pf.gather(&list, &mut force);
+    pf.result().gather(&list, &mut force, Gather::Overwrite);
     let mut by_id = vec![[0.0; 3]; p.len()];
     for i in 0..p.len() {
         by_id[p.id[i] as usize] = [force[0][i], force[1][i], force[2][i]];
     }
-    (by_id, pf.virial())
+    (by_id, pf.result().virial())
 }
 
 #[test]

@@ -53,6 +53,9 @@ pub struct Provenance {
     pub classes: Vec<String>,
     /// Whether the scene has walls (and the thermo series their columns).
     pub walls: bool,
+    /// The species (index, name) whose temperature gets a thermo column `kT_<name>` (scenes with more than
+    /// one mobile species).
+    pub temperatures: Vec<(usize, String)>,
 }
 
 /// A directory of Parquet parts that together form one dataset (Hive/Spark style, read as one table by pyarrow,
@@ -221,6 +224,7 @@ pub struct Recorder {
     particles: PartitionedParquet,
     thermo: PartitionedParquet,
     thermo_rows: Vec<ThermoSample>,
+    temperatures: Vec<(usize, String)>,
     mcap: Option<McapOut>,
     state: RecorderState,
 }
@@ -243,7 +247,8 @@ pub const WALL_COLUMNS: [&str; 12] = [
 ];
 
 /// Units of the `thermo.parquet` columns.
-fn thermo_units(species: &[String], walls: bool) -> BTreeMap<String, String> {
+fn thermo_units(species: &[String], meta: &Provenance) -> BTreeMap<String, String> {
+    let walls = meta.walls;
     let mut u: BTreeMap<String, String> = [
         ("step", "1"),
         ("time", "tau"),
@@ -256,6 +261,9 @@ fn thermo_units(species: &[String], walls: bool) -> BTreeMap<String, String> {
     .into_iter()
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .collect();
+    for (_, name) in &meta.temperatures {
+        u.insert(format!("kT_{name}"), "energy".into());
+    }
     for name in species {
         u.insert(format!("bounce_{name}"), "1 (cumulative)".into());
     }
@@ -273,7 +281,8 @@ fn thermo_units(species: &[String], walls: bool) -> BTreeMap<String, String> {
 }
 
 /// Arrow schema of `thermo.parquet`.
-fn thermo_schema(species: &[String], walls: bool) -> SchemaRef {
+fn thermo_schema(species: &[String], meta: &Provenance) -> SchemaRef {
+    let walls = meta.walls;
     let mut fields = vec![
         Field::new("step", DataType::UInt64, false),
         Field::new("time", DataType::Float64, false),
@@ -283,6 +292,9 @@ fn thermo_schema(species: &[String], walls: bool) -> SchemaRef {
         Field::new("py", DataType::Float64, false),
         Field::new("pz", DataType::Float64, false),
     ];
+    for (_, name) in &meta.temperatures {
+        fields.push(Field::new(format!("kT_{name}"), DataType::Float64, false));
+    }
     for name in species {
         fields.push(Field::new(
             format!("bounce_{name}"),
@@ -376,13 +388,14 @@ impl Recorder {
             )?,
             thermo: PartitionedParquet::new(
                 dir.join("thermo.parquet"),
-                thermo_schema(species, meta.walls),
+                thermo_schema(species, meta),
                 meta,
-                thermo_units(species, meta.walls),
+                thermo_units(species, meta),
                 state.thermo_parts,
             )?,
             schema,
             thermo_rows: Vec::new(),
+            temperatures: meta.temperatures.clone(),
             mcap: Some(McapOut::create(&dir.join("trajectory.mcap"), meta, keep)?),
             state,
         })
@@ -424,7 +437,7 @@ impl Recorder {
     /// Makes everything recorded so far complete on disk (before a checkpoint is written).
     pub fn boundary(&mut self) -> Result<(), RecordError> {
         if !self.thermo_rows.is_empty() {
-            let batch = thermo_batch(&self.thermo_rows, self.thermo.schema.clone())
+            let batch = thermo_batch(&self.thermo_rows, self.thermo.schema.clone(), &self.temperatures)
                 .map_err(|e| RecordError::arrow(&self.dir, e))?;
             self.thermo.write(&batch)?;
             self.thermo_rows.clear();
@@ -460,6 +473,7 @@ impl Recorder {
 fn thermo_batch(
     rows: &[ThermoSample],
     schema: SchemaRef,
+    temperatures: &[(usize, String)],
 ) -> Result<RecordBatch, arrow_schema::ArrowError> {
     let f = |g: &dyn Fn(&ThermoSample) -> f64| -> ArrayRef {
         Arc::new(Float64Array::from(rows.iter().map(g).collect::<Vec<_>>()))
@@ -475,6 +489,9 @@ fn thermo_batch(
         f(&|r| r.momentum[1]),
         f(&|r| r.momentum[2]),
     ];
+    for &(k, _) in temperatures {
+        columns.push(f(&|r| r.species_kt.get(k).copied().unwrap_or(f64::NAN)));
+    }
     let species = rows.first().map_or(0, |r| r.bounce_backs.len());
     for k in 0..species {
         columns.push(Arc::new(UInt64Array::from(
@@ -483,7 +500,7 @@ fn thermo_batch(
                 .collect::<Vec<_>>(),
         )));
     }
-    if schema.fields().len() > 7 + species {
+    if schema.fields().len() > 7 + temperatures.len() + species {
         for c in 0..12 {
             let (which, side, a) = (c / 6, (c / 3) % 2, c % 3);
             columns.push(f(&|r| {

@@ -1,5 +1,6 @@
 use plugflow_core::{NeighborList, Particles, SimBox};
-use plugflow_forces::{PairForces, PairNoise, PairTable};
+use plugflow_forces::contact::{ContactTable, compute_contacts};
+use plugflow_forces::{Gather, PairForces, PairNoise, PairTable, SlotForces};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
@@ -7,7 +8,9 @@ use crate::body::BodyForce;
 use crate::integrator::Integrator;
 use crate::scene::{Scene, Species};
 use crate::thermo::ThermoSample;
-use crate::walls::{self, BounceBack};
+use crate::packing::Packing;
+use crate::scene::NeighborRanges;
+use crate::walls::{self, BounceBack, WallLubrication};
 use crate::{SimError, init};
 
 /// Particles per parallel task of the integrator loops (fixed: the split must not depend on the thread count).
@@ -24,8 +27,18 @@ pub struct Engine {
     species: Vec<Species>,
     inv_mass: Vec<f64>,
     pairs: PairTable,
+    contacts: ContactTable,
     list: NeighborList,
     pair_forces: PairForces,
+    /// DPD between colloids and points, over the extended list (unused without colloids).
+    colloid_point_forces: PairForces,
+    /// Double layer and lubrication between colloids.
+    contact_forces: SlotForces,
+    /// Lubrication of colloids against the wall surface, and its force on each wall this step.
+    wall_lubrication: Option<WallLubrication>,
+    wall_lubrication_force: [[f64; 3]; 2],
+    /// How the colloids were packed, for a fresh engine with colloids.
+    packing: Option<Packing>,
     /// The velocities the dissipative force sees when λ ≠ ½ (`predicts`); at λ = ½ they are the half-kicked
     /// velocities themselves and the force pass reads `particles.vel`.
     predicted: [Vec<f64>; 3],
@@ -93,14 +106,19 @@ impl Engine {
     /// An engine with the scene's initial configuration: for a periodic box, particles at random; with walls,
     /// the frozen wall points (see [`walls::generate_points`]) and the mobile particles at random in the channel.
     pub fn new(scene: &Scene) -> Result<Self, SimError> {
-        let particles = match &scene.walls {
-            None => init::random_fill(&scene.simbox, &scene.species, scene.kt, scene.seed),
-            Some(w) => {
-                let points = walls::generate_points(scene, w)?;
-                init::channel_fill(scene, w, &points)
-            }
+        let points = match &scene.walls {
+            None => Vec::new(),
+            Some(w) => walls::generate_points(scene, w)?,
         };
-        Self::with_particles(scene, particles, 0)
+        let (particles, packing) = init::fill(scene, &points)?;
+        let mut engine = Self::with_particles(scene, particles, 0)?;
+        engine.packing = packing;
+        Ok(engine)
+    }
+
+    /// How the colloids of a fresh engine were packed (None without colloids, or for a restored engine).
+    pub fn packing(&self) -> Option<&Packing> {
+        self.packing.as_ref()
     }
 
     /// An engine for the scene starting from `particles` at step `step`, with the forces computed from them.
@@ -123,7 +141,9 @@ impl Engine {
     /// The engine's parts for `scene`, holding `particles`; no list built, no force computed.
     fn assemble(scene: &Scene, particles: Particles, step: u64) -> Result<Self, SimError> {
         let geometry = |e| SimError::Geometry(e, scene.path.clone());
-        let mut list = NeighborList::new(&scene.simbox, scene.pairs.max_range(), scene.skin)
+        let radius: Vec<f64> = scene.species.iter().map(|s| s.radius).collect();
+        let mut list = NeighborRanges::new(&radius, &scene.pairs, &scene.contacts)
+            .lists(&scene.simbox, scene.skin)
             .map_err(geometry)?;
         let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
         list.exclude_frozen_pairs(frozen.clone());
@@ -133,8 +153,13 @@ impl Engine {
                 w.channel,
                 frozen.iter().map(|f| !f).collect(),
                 scene.species.iter().map(|s| s.mass).collect(),
+                radius.clone(),
             )
         });
+        let wall_lubrication = scene
+            .walls
+            .as_ref()
+            .and_then(|w| WallLubrication::new(w.channel, w.lubrication.clone(), radius.clone()));
         let mobile = particles
             .species
             .iter()
@@ -151,8 +176,14 @@ impl Engine {
                 .collect(),
             species: scene.species.clone(),
             pairs: scene.pairs.clone(),
+            contacts: scene.contacts.clone(),
             list,
             pair_forces: PairForces::new(),
+            colloid_point_forces: PairForces::new(),
+            contact_forces: SlotForces::default(),
+            wall_lubrication,
+            wall_lubrication_force: [[0.0; 3]; 2],
+            packing: None,
             predicted: Default::default(),
             predicts: lambda != 0.5,
             body: scene.body.clone(),
@@ -233,15 +264,31 @@ impl Engine {
     }
 
     /// Per stress class and particle (in storage order), the configurational stress × volume of the forces of
-    /// the current step (see `PairForces::stress_per_particle`).
+    /// the current step (see [`SlotForces::add_stress`]).
     pub fn particle_stress(&self) -> Vec<Vec<[f64; 6]>> {
-        self.pair_forces.stress_per_particle(
-            &self.pairs,
-            &self.list,
-            &self.particles,
-            &self.class_of_type,
-            self.stress_classes.len(),
-        )
+        let p = &self.particles;
+        let n = self.species.len();
+        let mut out = vec![vec![[0.0; 6]; p.len()]; self.stress_classes.len()];
+        let classes = &self.class_of_type;
+        self.pair_forces
+            .result()
+            .add_stress(&self.list, p, classes, n, &mut out);
+        if let Some(ext) = self.list.extended() {
+            self.colloid_point_forces
+                .result()
+                .add_stress(ext.with_points(), p, classes, n, &mut out);
+            self.contact_forces
+                .add_stress(ext.between(), p, classes, n, &mut out);
+        }
+        if let (Some(lub), Some(w)) = (&self.wall_lubrication, &self.bounce) {
+            // Lubrication against the surface counts with the colloid–wall pair of each lubricated species; the
+            // scene validation guarantees a single colloid species pairs with the wall species.
+            let wall = w.wall_species();
+            if let Some(s) = (0..n).find(|&s| self.species[s].radius > 0.0) {
+                lub.add_stress(&mut out[classes[s * n + wall]]);
+            }
+        }
+        out
     }
 
     pub fn particles(&self) -> &Particles {
@@ -380,10 +427,44 @@ impl Engine {
             noise,
             inv_sqrt_dt,
         );
+        if let Some(ext) = self.list.extended() {
+            self.colloid_point_forces.compute(
+                &self.pairs,
+                ext.with_points(),
+                &self.particles,
+                predicted,
+                noise,
+                inv_sqrt_dt,
+            );
+            compute_contacts(
+                &self.contacts,
+                ext.between(),
+                &self.particles,
+                predicted,
+                noise,
+                inv_sqrt_dt,
+                &mut self.contact_forces,
+            );
+        }
         self.timers.pair_forces += clock.lap();
+        let force = &mut self.particles.force;
         self.pair_forces
-            .gather(&self.list, &mut self.particles.force);
+            .result()
+            .gather(&self.list, force, Gather::Overwrite);
+        if let Some(ext) = self.list.extended() {
+            self.colloid_point_forces
+                .result()
+                .gather(ext.with_points(), force, Gather::Add);
+            self.contact_forces
+                .gather(ext.between(), force, Gather::Add);
+        }
         self.timers.gather += clock.lap();
+        if let Some(lub) = &mut self.wall_lubrication {
+            let predicted = self.predicts.then_some(&self.predicted);
+            self.wall_lubrication_force =
+                lub.apply(&mut self.particles, predicted, noise, inv_sqrt_dt);
+            self.timers.walls += clock.lap();
+        }
         self.body.apply(&mut self.particles);
         self.timers.body_force += clock.lap();
     }
@@ -411,10 +492,13 @@ impl Engine {
         let p = &self.particles;
         let mut twice_kinetic = 0.0;
         let mut momentum = [0.0; 3];
-        let mut wall_force = [[0.0; 3]; 2];
+        let mut wall_force = self.wall_lubrication_force;
+        let mut species_kinetic = vec![0.0; self.species.len()];
+        let mut species_count = vec![0usize; self.species.len()];
         let half = 0.5 * self.simbox.lengths()[1];
         for i in 0..p.len() {
-            let sp = &self.species[p.species[i] as usize];
+            let s = p.species[i] as usize;
+            let sp = &self.species[s];
             if sp.frozen {
                 let side = (p.pos[1][i] > half) as usize;
                 for a in 0..3 {
@@ -424,22 +508,48 @@ impl Engine {
             }
             let m = sp.mass;
             let (vx, vy, vz) = (p.vel[0][i], p.vel[1][i], p.vel[2][i]);
-            twice_kinetic += m * (vx * vx + vy * vy + vz * vz);
+            let e = m * (vx * vx + vy * vy + vz * vz);
+            twice_kinetic += e;
+            species_kinetic[s] += e;
+            species_count[s] += 1;
             momentum[0] += m * vx;
             momentum[1] += m * vy;
             momentum[2] += m * vz;
         }
         let dof = (3 * self.mobile - 3) as f64;
+        // The three degrees of freedom of the total momentum are shared out by particle number, so that the
+        // species temperatures, weighted by their degrees of freedom, average to kT exactly.
+        let species_kt = species_kinetic
+            .iter()
+            .zip(&species_count)
+            .map(|(&e, &n)| {
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    e / (3.0 * n as f64 * (1.0 - 1.0 / self.mobile as f64))
+                }
+            })
+            .collect();
         ThermoSample {
             step: self.step,
             time: self.step as f64 * self.dt,
             kt: twice_kinetic / dof,
-            pressure: (twice_kinetic + self.pair_forces.virial()) / (3.0 * self.simbox.volume()),
+            species_kt,
+            pressure: (twice_kinetic + self.virial()) / (3.0 * self.simbox.volume()),
             momentum,
             bounce_backs: self.bounce_counts.clone(),
             wall_force,
             wall_impulse: self.wall_impulse,
         }
+    }
+
+    /// Σ r·F over every pair force of the step (DPD, colloid–colloid, colloid–wall lubrication).
+    fn virial(&self) -> f64 {
+        let mut v = self.pair_forces.result().virial();
+        if self.list.extended().is_some() {
+            v += self.colloid_point_forces.result().virial() + self.contact_forces.virial();
+        }
+        v + self.wall_lubrication.as_ref().map_or(0.0, |l| l.virial())
     }
 
     /// The first non-finite coordinate, if any, as a message naming the particle.

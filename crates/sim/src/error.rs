@@ -25,6 +25,8 @@ pub enum SimError {
          forces in the scene; reduce run.dt"
     )]
     Unstable { step: u64, cause: String },
+    #[error("{file}: {0}", file = .1.display())]
+    Packing(crate::packing::PackingError, PathBuf),
     #[error("the checkpoint does not fit this scene: {message}")]
     Checkpoint { message: String },
     #[error("observer failed at step {step}: {message}")]

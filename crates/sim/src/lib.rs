@@ -20,6 +20,7 @@ mod engine;
 mod error;
 pub mod init;
 pub mod integrator;
+pub mod packing;
 pub mod profile;
 pub mod run;
 pub mod scene;

@@ -39,6 +39,9 @@ pub trait Observer {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct RunState {
     pub kts: Vec<f64>,
+    /// Per species, its temperature at the same samples.
+    #[serde(default)]
+    pub species_kts: Vec<Vec<f64>>,
     pub pressures: Vec<f64>,
     pub warnings: Vec<String>,
     /// Per species: whether the bounce-back warning was given.
@@ -106,6 +109,10 @@ pub struct SpeciesSummary {
     pub bounce_backs: u64,
     /// Bounce-backs per particle per step over the run (see [`BOUNCE_WARNING_RATE`]).
     pub bounce_backs_per_particle_step: f64,
+    /// The species' own temperature (see `ThermoSample::species_kt`): mean and block standard error over the
+    /// samples of the means; absent for frozen species.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<crate::thermo::Estimate>,
 }
 
 /// True when `step` (counted from the engine's start) is one whose state enters the run's means: a multiple of
@@ -190,6 +197,16 @@ pub fn continue_run(
                     let bounced = s.bounce_backs[k] - before;
                     let rate = bounced as f64
                         / (near_wall[k] * (s.step - state.last_row_step).max(1) as f64);
+                    if rate > scene.max_bounce_rate {
+                        return Err(SimError::Unstable {
+                            step: s.step,
+                            cause: format!(
+                                "{rate:.3} bounce-backs per near-wall {} particle per step since step {}, above \
+                                 run.max_bounce_rate = {}: particles are being driven through the walls",
+                                sp.name, state.last_row_step, scene.max_bounce_rate
+                            ),
+                        });
+                    }
                     if rate > BOUNCE_WARNING_RATE && !state.warned[k] {
                         state.warned[k] = true;
                         let message = format!(
@@ -205,9 +222,16 @@ pub fn continue_run(
                 state.last_row_step = s.step;
                 state.last_row_bounces = s.bounce_backs.clone();
             }
-            check_stable(engine, &s, scene.kt)?;
+            check_stable(engine, scene, &s)?;
             if sampled {
                 state.kts.push(s.kt);
+                state.species_kts.resize(s.species_kt.len(), Vec::new());
+                for (series, &t) in state.species_kts.iter_mut().zip(&s.species_kt) {
+                    // Frozen species have none (NaN), which JSON, and so the checkpoint, could not hold.
+                    if t.is_finite() {
+                        series.push(t);
+                    }
+                }
                 state.pressures.push(s.pressure);
             }
         }
@@ -245,6 +269,10 @@ pub fn continue_run(
             bounce_backs: bounces[k],
             bounce_backs_per_particle_step: bounces[k] as f64
                 / (counts[k].max(1) as f64 * steps as f64),
+            temperature: (!sp.frozen)
+                .then(|| state.species_kts.get(k))
+                .flatten()
+                .map(|series| block_estimate(series, out.blocks)),
         })
         .collect();
     Ok(RunSummary {
@@ -293,7 +321,8 @@ fn species_counts(engine: &Engine, species: usize) -> Vec<usize> {
     counts
 }
 
-fn check_stable(engine: &Engine, s: &ThermoSample, kt: f64) -> Result<(), SimError> {
+fn check_stable(engine: &Engine, scene: &Scene, s: &ThermoSample) -> Result<(), SimError> {
+    let kt = scene.kt;
     let unstable = |cause: String| {
         Err(SimError::Unstable {
             step: s.step,
@@ -311,6 +340,15 @@ fn check_stable(engine: &Engine, s: &ThermoSample, kt: f64) -> Result<(), SimErr
             "the temperature ran away to kT = {:.3} (thermostat at {kt})",
             s.kt
         ));
+    }
+    // A few hundred colloids can heat up long before the whole system does.
+    for (sp, &t) in scene.species.iter().zip(&s.species_kt) {
+        if t > RUNAWAY_FACTOR * kt {
+            return unstable(format!(
+                "the temperature of the {} particles ran away to kT = {t:.3} (thermostat at {kt})",
+                sp.name
+            ));
+        }
     }
     Ok(())
 }

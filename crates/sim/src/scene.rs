@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use plugflow_core::SimBox;
 use plugflow_core::channel::{Channel, Topology};
-use plugflow_forces::{PairTable, pair::Dpd};
+use plugflow_forces::contact::ContactTable;
+use plugflow_forces::pair::{DoubleLayer, Dpd, Lubrication, solvent_viscosity};
+use plugflow_forces::PairTable;
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
@@ -54,6 +56,21 @@ fn default_checkpoint_interval() -> u64 {
 }
 fn default_wall_thickness() -> f64 {
     1.0
+}
+fn default_double_layer_cutoff() -> f64 {
+    1.0
+}
+fn default_activation() -> f64 {
+    0.1
+}
+fn default_min_gap() -> f64 {
+    0.01
+}
+fn default_max_bounce_rate() -> f64 {
+    1.0
+}
+fn default_true() -> bool {
+    true
 }
 fn default_structure_steps() -> u64 {
     1000
@@ -150,6 +167,10 @@ pub struct RunSection {
     pub dt: f64,
     /// Number of steps.
     pub steps: u64,
+    /// Bounce-backs per near-wall particle per step (per species, between two thermo rows) above which the run
+    /// stops as unstable; the warning comes at 0.05.
+    #[serde(default = "default_max_bounce_rate")]
+    pub max_bounce_rate: f64,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -191,17 +212,35 @@ impl Default for NeighborSection {
 #[serde(deny_unknown_fields)]
 pub struct SpeciesSection {
     pub name: String,
-    /// Particle mass, in m_fluid.
-    pub mass: f64,
-    /// Radius of a finite-size particle, in r_c; 0 for point particles.
+    /// Particle mass, in m_fluid. Required for point particles; a finite-size species without one is
+    /// density-matched with the solvent: m = n·(4/3)·π·R³ (MODEL.md, 24.54 for R = 1.25 and n = 3).
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Radius of a finite-size particle (a colloid), in r_c; 0 for point particles.
     #[serde(default)]
     pub radius: f64,
-    /// Fill the box at this number density (particles per r_c³)...
+    /// Fill the free volume (left by any colloids) at this number density (particles per r_c³)...
     #[serde(default)]
     pub number_density: Option<f64>,
-    /// ...or place exactly this many particles.
+    /// ...or place exactly this many particles...
     #[serde(default)]
     pub count: Option<u64>,
+    /// ...or, for a finite-size species, as many as make this solid volume fraction of `basis`.
+    #[serde(default)]
+    pub volume_fraction: Option<f64>,
+    #[serde(default)]
+    pub basis: VolumeBasis,
+}
+
+/// The reference volume of a volume fraction (MODEL.md "Observables").
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum VolumeBasis {
+    /// The channel between the two surfaces (the whole box without walls): what the suspension fills.
+    #[default]
+    Free,
+    /// The whole box, walls included (the paper's counts: 528 colloids are φ = 0.60 of 12 × 50 × 12).
+    Box,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -219,6 +258,47 @@ pub enum PairSection {
         #[serde(default = "default_cutoff")]
         cutoff: f64,
     },
+    /// Electric double-layer repulsion F0·exp(−κh) between two finite-size species (paper Eq. 6).
+    DoubleLayer {
+        species: [String; 2],
+        /// F0, in kT/r_c.
+        f0: f64,
+        /// κ, the inverse Debye length, in 1/r_c.
+        kappa: f64,
+        /// The surface gap h beyond which it is cut off, in r_c.
+        #[serde(default = "default_double_layer_cutoff")]
+        cutoff: f64,
+    },
+    /// Squeeze lubrication (paper Eq. 7) between two finite-size species, or between a finite-size species and
+    /// the wall species, where it acts against the wall surface (sphere–plane).
+    Lubrication {
+        species: [String; 2],
+        /// Solvent viscosity μ, in m/(r_c·τ); by default paper Eq. 8 for the solvent species (0.957 for n = 3,
+        /// γ = 4.5).
+        #[serde(default)]
+        viscosity: Option<f64>,
+        /// Active below this surface gap, as a fraction of the smaller radius.
+        #[serde(default = "default_activation")]
+        activation: f64,
+        /// The gap ξ_min below which the force no longer grows, in r_c.
+        #[serde(default = "default_min_gap")]
+        min_gap: f64,
+        /// Pair the friction with its random force at kT (fluctuation–dissipation). Without it the colloids are
+        /// cooled far below kT (docs/model.md); `false` gives the paper's purely dissipative Eq. 7.
+        #[serde(default = "default_true")]
+        fluctuations: bool,
+    },
+}
+
+impl PairSection {
+    /// The two species it acts between.
+    pub fn species(&self) -> &[String; 2] {
+        match self {
+            Self::Dpd { species, .. }
+            | Self::DoubleLayer { species, .. }
+            | Self::Lubrication { species, .. } => species,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -278,6 +358,7 @@ impl Default for OutputSection {
 pub struct Species {
     pub name: String,
     pub mass: f64,
+    /// 0 for point particles; a species with a radius is paired through the neighbour list's extended lists.
     pub radius: f64,
     /// For mobile species, the number placed. For the wall species, the expected number (density × wall
     /// volume); the generator cuts the points from a fluid configuration, so the actual number differs by a few.
@@ -299,6 +380,8 @@ pub struct Walls {
     /// The range of the longest interaction of a wall point: points deeper than this behind the surface
     /// interact with nothing and are not generated.
     pub reach: f64,
+    /// Per species, the lubrication of a finite-size particle against the wall surface, where declared.
+    pub lubrication: Vec<Option<Lubrication>>,
 }
 
 /// Output settings after validation.
@@ -329,10 +412,15 @@ pub struct Scene {
     pub integrator: Integrator,
     pub skin: f64,
     pub species: Vec<Species>,
+    /// DPD between all species (point–point pairs go through the point list, pairs with a finite-size
+    /// particle through the extended lists).
     pub pairs: PairTable,
+    /// Double layer and lubrication between finite-size species.
+    pub contacts: ContactTable,
     pub body: BodyForce,
     pub walls: Option<Walls>,
     pub output: OutputSettings,
+    pub max_bounce_rate: f64,
 }
 
 impl Scene {
@@ -383,15 +471,16 @@ impl Scene {
             .collect()
     }
 
-    /// The interaction classes the per-particle stress is split into: one per declared pair, named
-    /// `<species>_<species>` in declaration order, and the class of every pair type of the pair table
-    /// (undeclared pairs exert no force; they are put in class 0).
+    /// The interaction classes the per-particle stress is split into: one per species pair with a declared
+    /// interaction (double layer and lubrication between colloids share one; lubrication against the wall
+    /// surface joins the colloid–wall class), named `<species>_<species>` in declaration order, and the class
+    /// of every species pair `a·n + b` (undeclared pairs exert no force; they are put in class 0).
     pub fn stress_classes(&self) -> (Vec<String>, Vec<usize>) {
         let n = self.species.len();
-        let mut names = Vec::new();
+        let mut names: Vec<String> = Vec::new();
         let mut class_of_type = vec![0; n * n];
         for p in &self.file.pairs {
-            let PairSection::Dpd { species, .. } = p;
+            let species = p.species();
             let index = |name: &str| {
                 self.species
                     .iter()
@@ -400,11 +489,28 @@ impl Scene {
             };
             let (a, b) = (index(&species[0]), index(&species[1]));
             let (a, b) = (a.min(b), a.max(b));
-            class_of_type[a * n + b] = names.len();
-            class_of_type[b * n + a] = names.len();
-            names.push(format!("{}_{}", self.species[a].name, self.species[b].name));
+            let name = format!("{}_{}", self.species[a].name, self.species[b].name);
+            let class = names.iter().position(|c| *c == name).unwrap_or_else(|| {
+                names.push(name);
+                names.len() - 1
+            });
+            class_of_type[a * n + b] = class;
+            class_of_type[b * n + a] = class;
         }
         (names, class_of_type)
+    }
+
+    /// The species (index, name) whose temperature the thermo series reports on its own (column `kT_<name>`):
+    /// every mobile species, when there is more than one.
+    pub fn temperature_columns(&self) -> Vec<(usize, String)> {
+        let mobile: Vec<(usize, String)> = self
+            .species
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.frozen)
+            .map(|(k, s)| (k, s.name.clone()))
+            .collect();
+        if mobile.len() > 1 { mobile } else { Vec::new() }
     }
 
     /// The volume the mobile species fill: the channel between the surfaces, or the whole box without walls.
@@ -465,7 +571,16 @@ impl Scene {
         if file.species.is_empty() {
             return Err(bad("species", "at least one species is needed".into()));
         }
-        let mut species = Vec::with_capacity(file.species.len());
+        // The solvent: the mobile point species filling the free volume at a number density. A density-matched
+        // colloid takes its density, and paper Eq. 8 its density and friction.
+        let solvent = file
+            .species
+            .iter()
+            .position(|s| s.radius == 0.0 && s.number_density.is_some() && wall_name != Some(s.name.as_str()));
+        // Finite-size species first: their volume is taken from the free volume the point species fill.
+        let mut colloid_volume = 0.0;
+        let mut counts = vec![0u64; file.species.len()];
+        let mut masses = vec![0.0; file.species.len()];
         for (k, s) in file.species.iter().enumerate() {
             let key = |field: &str| format!("species[{k}].{field} ({})", s.name);
             if s.name.is_empty() {
@@ -477,36 +592,121 @@ impl Scene {
             if file.species[..k].iter().any(|o| o.name == s.name) {
                 return Err(bad(&key("name"), "declared twice".into()));
             }
-            let mass = positive(&key("mass"), s.mass)?;
-            if s.radius != 0.0 {
+            if !(s.radius.is_finite() && s.radius >= 0.0) {
                 return Err(bad(
                     &key("radius"),
-                    "finite-size species (colloids) are not implemented yet; only point particles (radius 0)".into(),
+                    format!("must be non-negative and finite, got {}", s.radius),
                 ));
             }
-            let frozen = wall_name == Some(s.name.as_str());
-            let count = match (s.number_density, s.count) {
-                (Some(n), None) => {
-                    positive(&key("number_density"), n)?;
-                    match (&channel, frozen) {
-                        (Some(c), true) => (n * wall_volume(c, simbox.lengths())).round() as u64,
-                        _ => (n * free).round() as u64,
-                    }
+            masses[k] = match (s.mass, s.radius > 0.0, solvent) {
+                (Some(m), ..) => positive(&key("mass"), m)?,
+                (None, true, Some(f)) => {
+                    let n = file.species[f].number_density.unwrap_or_default();
+                    n * sphere_volume(s.radius)
                 }
-                (None, Some(_)) if frozen => {
+                (None, true, None) => {
                     return Err(bad(
-                        &key("count"),
-                        "the wall species is placed by the wall generator: give its number_density (3 in \
-                         MODEL.md), not a count"
+                        &key("mass"),
+                        "give a mass: a colloid is density-matched with the solvent by default, and this scene \
+                         has no point species with a number_density to match"
                             .into(),
                     ));
                 }
-                (None, Some(c)) => c,
+                (None, false, _) => {
+                    return Err(bad(&key("mass"), "missing: point particles need a mass".into()));
+                }
+            };
+            if s.radius == 0.0 {
+                if s.volume_fraction.is_some() {
+                    return Err(bad(
+                        &key("volume_fraction"),
+                        "a volume fraction needs a finite-size species (radius > 0); give a number_density or a \
+                         count"
+                            .into(),
+                    ));
+                }
+                continue;
+            }
+            if wall_name == Some(s.name.as_str()) {
+                continue; // rejected below, with the wall checks
+            }
+            let volume = sphere_volume(s.radius);
+            let count = match (s.volume_fraction, s.count, s.number_density) {
+                (Some(phi), None, None) => {
+                    if !(phi.is_finite() && phi > 0.0 && phi < 1.0) {
+                        return Err(bad(
+                            &key("volume_fraction"),
+                            format!("must lie strictly between 0 and 1, got {phi}"),
+                        ));
+                    }
+                    let basis = match s.basis {
+                        VolumeBasis::Free => free,
+                        VolumeBasis::Box => simbox.volume(),
+                    };
+                    (phi * basis / volume).round() as u64
+                }
+                (None, Some(c), None) => c,
                 _ => {
                     return Err(bad(
-                        &key("number_density"),
-                        "give exactly one of number_density and count".into(),
+                        &key("volume_fraction"),
+                        "a finite-size species needs exactly one of volume_fraction and count".into(),
                     ));
+                }
+            };
+            if count == 0 {
+                return Err(bad(&key("count"), "no particle of this species would be placed".into()));
+            }
+            colloid_volume += count as f64 * volume;
+            counts[k] = count;
+        }
+        if file.species.iter().filter(|s| s.radius > 0.0).count() > 1 {
+            return Err(bad(
+                "species",
+                "more than one finite-size species: the packing generator places colloids of one radius".into(),
+            ));
+        }
+        let phi_free = colloid_volume / free;
+        if phi_free > crate::packing::PHI_LIMIT {
+            return Err(bad(
+                "species",
+                format!(
+                    "the colloids fill φ = {phi_free:.3} of the free volume ({free:.1} r_c³), above what random \
+                     packings of equal spheres reach (≈ 0.64, less against walls; the packing generator stops at \
+                     {}): use fewer colloids",
+                    crate::packing::PHI_LIMIT
+                ),
+            ));
+        }
+        let mut species = Vec::with_capacity(file.species.len());
+        for (k, s) in file.species.iter().enumerate() {
+            let key = |field: &str| format!("species[{k}].{field} ({})", s.name);
+            let frozen = wall_name == Some(s.name.as_str());
+            let count = if s.radius > 0.0 {
+                counts[k]
+            } else {
+                match (s.number_density, s.count) {
+                    (Some(n), None) => {
+                        positive(&key("number_density"), n)?;
+                        match (&channel, frozen) {
+                            (Some(c), true) => (n * wall_volume(c, simbox.lengths())).round() as u64,
+                            _ => (n * (free - colloid_volume)).round() as u64,
+                        }
+                    }
+                    (None, Some(_)) if frozen => {
+                        return Err(bad(
+                            &key("count"),
+                            "the wall species is placed by the wall generator: give its number_density (3 in \
+                             MODEL.md), not a count"
+                                .into(),
+                        ));
+                    }
+                    (None, Some(c)) => c,
+                    _ => {
+                        return Err(bad(
+                            &key("number_density"),
+                            "give exactly one of number_density and count".into(),
+                        ));
+                    }
                 }
             };
             if count > u32::MAX as u64 / 2 {
@@ -517,7 +717,7 @@ impl Scene {
             }
             species.push(Species {
                 name: s.name.clone(),
-                mass,
+                mass: masses[k],
                 radius: s.radius,
                 count,
                 frozen,
@@ -550,25 +750,61 @@ impl Scene {
         };
 
         let mut pairs = PairTable::new(species.len());
-        let mut declared = Vec::new();
+        let mut contacts = ContactTable::new(species.len());
+        let mut wall_lubrication: Vec<Option<Lubrication>> = vec![None; species.len()];
+        // Paper Eq. 8 for the solvent: its number density and the friction of its own DPD pair.
+        let eq8 = solvent.and_then(|f| {
+            let name = &file.species[f].name;
+            file.pairs.iter().find_map(|p| match p {
+                PairSection::Dpd { species: n, gamma, .. } if n[0] == *name && n[1] == *name => Some(
+                    solvent_viscosity(file.species[f].number_density.unwrap_or_default(), *gamma),
+                ),
+                _ => None,
+            })
+        });
+        let mut declared: Vec<(&'static str, usize, usize)> = Vec::new();
         for (k, p) in file.pairs.iter().enumerate() {
+            let key = |field: &str| format!("pairs[{k}].{field}");
+            let names = p.species();
+            let si = index(&key("species"), &names[0])?;
+            let sj = index(&key("species"), &names[1])?;
+            let kind = match p {
+                PairSection::Dpd { .. } => "dpd",
+                PairSection::DoubleLayer { .. } => "double-layer",
+                PairSection::Lubrication { .. } => "lubrication",
+            };
+            let pair = (kind, si.min(sj), si.max(sj));
+            if declared.contains(&pair) {
+                return Err(bad(
+                    &key("species"),
+                    format!("{kind} between {} and {} declared twice", names[0], names[1]),
+                ));
+            }
+            declared.push(pair);
+            if species[si].frozen && species[sj].frozen {
+                return Err(bad(
+                    &key("species"),
+                    format!(
+                        "{} – {}: wall points are frozen, so a force between two of them never acts; remove this \
+                         pair",
+                        names[0], names[1]
+                    ),
+                ));
+            }
+            let (ri, rj) = (species[si].radius, species[sj].radius);
+            let offset = ri + rj;
             match p {
-                PairSection::Dpd {
-                    species: names,
-                    a,
-                    gamma,
-                    cutoff,
-                } => {
-                    let key = |field: &str| format!("pairs[{k}].{field}");
-                    let si = index(&key("species"), &names[0])?;
-                    let sj = index(&key("species"), &names[1])?;
-                    if declared.contains(&(si.min(sj), si.max(sj))) {
+                PairSection::Dpd { a, gamma, cutoff, .. } => {
+                    if ri > 0.0 && rj > 0.0 {
                         return Err(bad(
                             &key("species"),
-                            format!("{} – {} declared twice", names[0], names[1]),
+                            format!(
+                                "{} – {}: no DPD force acts between two colloids (MODEL.md); declare a \
+                                 double-layer and a lubrication pair instead",
+                                names[0], names[1]
+                            ),
                         ));
                     }
-                    declared.push((si.min(sj), si.max(sj)));
                     if !a.is_finite() {
                         return Err(bad(&key("a"), format!("must be finite, got {a}")));
                     }
@@ -579,18 +815,70 @@ impl Scene {
                         ));
                     }
                     let cutoff = positive(&key("cutoff"), *cutoff)?;
-                    if species[si].frozen && species[sj].frozen {
+                    pairs.set_dpd(si, sj, Dpd::new(*a, *gamma, kt, cutoff), offset);
+                }
+                PairSection::DoubleLayer { f0, kappa, cutoff, .. } => {
+                    if ri == 0.0 || rj == 0.0 {
                         return Err(bad(
                             &key("species"),
                             format!(
-                                "{} – {}: wall points are frozen, so a force between two of them never acts; \
-                                 remove this pair",
+                                "the double layer acts between finite-size species (colloids); {} has radius 0",
+                                if ri == 0.0 { &names[0] } else { &names[1] }
+                            ),
+                        ));
+                    }
+                    let f0 = positive(&key("f0"), *f0)?;
+                    let kappa = positive(&key("kappa"), *kappa)?;
+                    let cutoff = positive(&key("cutoff"), *cutoff)?;
+                    contacts.set_double_layer(si, sj, DoubleLayer::new(f0, kappa, cutoff), offset);
+                }
+                PairSection::Lubrication {
+                    viscosity,
+                    activation,
+                    min_gap,
+                    fluctuations,
+                    ..
+                } => {
+                    let noise_kt = if *fluctuations { kt } else { 0.0 };
+                    let mu = match (viscosity, eq8) {
+                        (Some(mu), _) => positive(&key("viscosity"), *mu)?,
+                        (None, Some(mu)) => mu,
+                        (None, None) => {
+                            return Err(bad(
+                                &key("viscosity"),
+                                "give the solvent viscosity: paper Eq. 8 needs a point species with a \
+                                 number_density and a DPD pair with itself"
+                                    .into(),
+                            ));
+                        }
+                    };
+                    let activation = positive(&key("activation"), *activation)?;
+                    let min_gap = positive(&key("min_gap"), *min_gap)?;
+                    let (wi, wj) = (species[si].frozen, species[sj].frozen);
+                    if ri > 0.0 && rj > 0.0 {
+                        let l = Lubrication::with_fluctuations(mu, ri, rj, activation, min_gap, noise_kt);
+                        contacts.set_lubrication(si, sj, l, offset);
+                    } else if (ri > 0.0 && wj) || (rj > 0.0 && wi) {
+                        // Against the wall surface, not its points: a sphere–plane gap.
+                        let (c, r) = if ri > 0.0 { (si, ri) } else { (sj, rj) };
+                        wall_lubrication[c] = Some(Lubrication::with_fluctuations(
+                            mu,
+                            r,
+                            f64::INFINITY,
+                            activation,
+                            min_gap,
+                            noise_kt,
+                        ));
+                    } else {
+                        return Err(bad(
+                            &key("species"),
+                            format!(
+                                "lubrication acts between two finite-size species, or between one and the wall \
+                                 species; {} – {} is neither",
                                 names[0], names[1]
                             ),
                         ));
                     }
-                    let offset = species[si].radius + species[sj].radius;
-                    pairs.set_dpd(si, sj, Dpd::new(*a, *gamma, kt, cutoff), offset);
                 }
             }
         }
@@ -600,7 +888,10 @@ impl Scene {
                 "no pair interaction is declared; an ideal gas needs no neighbour list".into(),
             ));
         }
-        plugflow_core::CellGrid::new(&simbox, pairs.max_range() + skin)
+        let radius: Vec<f64> = species.iter().map(|s| s.radius).collect();
+        let ranges = NeighborRanges::new(&radius, &pairs, &contacts);
+        ranges
+            .lists(&simbox, skin)
             .map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
 
         let body = match &file.body_force {
@@ -670,7 +961,7 @@ impl Scene {
         let walls = match (&file.walls, channel) {
             (Some(w), Some(channel)) => {
                 let k = index("walls.species", &w.species)?;
-                if species[k].radius != 0.0 {
+                    if species[k].radius != 0.0 {
                     return Err(bad(
                         "walls.species",
                         format!(
@@ -694,15 +985,37 @@ impl Scene {
                         ),
                     ));
                 }
+                if let Some(c) = species.iter().position(|s| s.radius > 0.0 && !s.frozen)
+                    && channel.narrowest_gap() <= 2.0 * species[c].radius
+                {
+                    return Err(bad(
+                        "walls",
+                        format!(
+                            "the channel's narrowest opening ({}) leaves no room for a {} of radius {}",
+                            channel.narrowest_gap(),
+                            species[c].name,
+                            species[c].radius
+                        ),
+                    ));
+                }
                 Some(Walls {
                     channel,
                     species: k,
                     density: species[k].number_density.unwrap_or_default(),
                     structure_steps: w.structure_steps,
                     reach,
+                    lubrication: wall_lubrication,
                 })
             }
-            _ => None,
+            _ => {
+                if wall_lubrication.iter().any(Option::is_some) {
+                    return Err(bad(
+                        "pairs",
+                        "lubrication against a wall needs a [walls] section".into(),
+                    ));
+                }
+                None
+            }
         };
 
         let o = &file.output;
@@ -748,6 +1061,7 @@ impl Scene {
             blocks: o.blocks,
         };
 
+        let max_bounce_rate = positive("run.max_bounce_rate", file.run.max_bounce_rate)?;
         Ok(Self {
             path: path.to_path_buf(),
             seed: file.seed,
@@ -764,7 +1078,63 @@ impl Scene {
             body,
             walls,
             output,
+            contacts,
+            max_bounce_rate,
         })
+    }
+}
+
+/// The reach of every interaction, split the way the neighbour lists are: the point list's cutoff (the longest
+/// point–point range) and, per species pair, the centre-to-centre range of pairs with a finite-size particle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NeighborRanges {
+    pub point_cutoff: f64,
+    pub radius: Vec<f64>,
+    /// `range[a·n + b]`, 0 for point–point pairs and pairs with nothing declared.
+    pub range: Vec<f64>,
+}
+
+impl NeighborRanges {
+    pub fn new(radius: &[f64], pairs: &PairTable, contacts: &ContactTable) -> Self {
+        let n = radius.len();
+        let mut point_cutoff: f64 = 0.0;
+        let mut range = vec![0.0; n * n];
+        for a in 0..n {
+            for b in 0..n {
+                let dpd = pairs.entry(a, b).map_or(0.0, |e| e.range2.sqrt());
+                if radius[a] == 0.0 && radius[b] == 0.0 {
+                    point_cutoff = point_cutoff.max(dpd);
+                } else {
+                    range[a * n + b] = dpd.max(contacts.range(a, b));
+                }
+            }
+        }
+        Self {
+            // A scene of colloids alone still needs a point list (empty); any positive cutoff does.
+            point_cutoff: if point_cutoff > 0.0 { point_cutoff } else { 1.0 },
+            radius: radius.to_vec(),
+            range,
+        }
+    }
+
+    /// The neighbour list these ranges need (with its extended lists if a species has a radius).
+    pub fn lists(
+        &self,
+        simbox: &SimBox,
+        skin: f64,
+    ) -> Result<plugflow_core::NeighborList, plugflow_core::GeometryError> {
+        let list = plugflow_core::NeighborList::new(simbox, self.point_cutoff, skin)?;
+        if self.radius.iter().all(|&r| r == 0.0) {
+            return Ok(list);
+        }
+        let ext = plugflow_core::ExtendedLists::new(
+            simbox,
+            self.radius.clone(),
+            self.range.clone(),
+            self.point_cutoff,
+            skin,
+        )?;
+        Ok(list.with_extended(ext))
     }
 }
 
@@ -875,6 +1245,11 @@ fn validate_channel(
         ));
     }
     Ok(channel)
+}
+
+/// (4/3)·π·R³.
+pub fn sphere_volume(radius: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)
 }
 
 /// The volume the mobile species fill: the channel between the surfaces, or the whole box.

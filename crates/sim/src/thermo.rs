@@ -16,6 +16,9 @@ pub struct ThermoSample {
     pub time: f64,
     #[serde(rename = "kT")]
     pub kt: f64,
+    /// Per species in scene order, Σ m v² over its degrees of freedom (3 per particle less its share of the three
+    /// of the total momentum); NaN for frozen species.
+    pub species_kt: Vec<f64>,
     pub pressure: f64,
     pub momentum: [f64; 3],
     /// Bounce-backs since the start of the run, per species in scene order (zeros without walls).

@@ -12,6 +12,8 @@
 
 use plugflow_core::channel::Channel;
 use plugflow_core::{Particles, SimBox};
+use plugflow_forces::PairNoise;
+use plugflow_forces::pair::Lubrication;
 
 use crate::scene::{Scene, Walls};
 use crate::{Engine, SimError};
@@ -74,35 +76,50 @@ pub fn generate_points(scene: &Scene, walls: &Walls) -> Result<Vec<[f64; 3]>, Si
 }
 
 /// Puts mobile particles that crossed a surface back into the channel (MODEL.md: "put back on the channel side
-/// and all its Cartesian velocity components are reversed").
+/// and all its Cartesian velocity components are reversed"). A point particle bounces when it is past the
+/// surface, a colloid when its centre is closer to the surface than its radius.
 #[derive(Clone, Debug)]
 pub struct BounceBack {
     channel: Channel,
-    /// Per species: whether it bounces (every mobile species; frozen ones never move), and its mass.
+    /// Per species: whether it bounces (every mobile species; frozen ones never move), its mass and radius.
     bounces: Vec<bool>,
     mass: Vec<f64>,
+    radius: Vec<f64>,
 }
 
 impl BounceBack {
-    pub fn new(channel: Channel, bounces: Vec<bool>, mass: Vec<f64>) -> Self {
+    pub fn new(channel: Channel, bounces: Vec<bool>, mass: Vec<f64>, radius: Vec<f64>) -> Self {
         Self {
             channel,
             bounces,
             mass,
+            radius,
         }
+    }
+
+    /// Whether a particle of radius `r` may be at (x, y): in the channel and, for a colloid, at least r from
+    /// both surfaces.
+    fn allowed(&self, x: f64, y: f64, r: f64) -> bool {
+        let c = &self.channel;
+        c.in_channel(x, y) && (r == 0.0 || c.nearest(x, y).distance >= r)
     }
 
     pub fn channel(&self) -> &Channel {
         &self.channel
     }
 
+    /// The frozen species (the walls' points).
+    pub fn wall_species(&self) -> usize {
+        self.bounces.iter().position(|&b| !b).unwrap_or(0)
+    }
+
     /// Applies bounce-back after a drift of `dt` with the (half-kicked) velocities that made it, adding the
     /// number of particles bounced to `counts[species]` and the momentum they gave the walls (2·m·v each) to `impulse[0]` (lower wall) or `impulse[1]` (upper wall).
     ///
-    /// The particle came from r_old = r − Δt·v, which was in the channel. Its path is followed back to the
-    /// surface crossing r_c (bisection on the vertical clearance, which also finds the flank of a square well),
-    /// and it is placed where the reversed remainder of the step takes it, 2·r_c − r: the mirror image for a
-    /// planar wall. Should that point lie in a wall (a corner of a rough surface), r_old is used instead.
+    /// The particle came from r_old = r − Δt·v, which was allowed. Its path is followed back to where it left
+    /// the allowed region, r_c (bisection, which also finds the flank of a square well), and it is placed where
+    /// the reversed remainder of the step takes it, 2·r_c − r: the mirror image for a planar wall. Should that
+    /// point not be allowed (a corner of a rough surface), r_old is used instead.
     pub fn apply(
         &self,
         p: &mut Particles,
@@ -114,19 +131,27 @@ impl BounceBack {
         let (lo, hi) = (c.ridge_top(), c.ly - c.ridge_top());
         for i in 0..p.len() {
             let y = p.pos[1][i];
-            // Everything between the ridge tops is in the channel; only the few particles near a wall go on.
-            if y > lo && y < hi {
+            let s = p.species[i] as usize;
+            let radius = self.radius[s];
+            // Everything between the ridge tops (less a radius) is allowed; only the few particles near a wall go
+            // on.
+            if (y > lo + radius && y < hi - radius) || !self.bounces[s] {
                 continue;
             }
-            let s = p.species[i] as usize;
-            if !self.bounces[s] || c.in_channel(p.pos[0][i], y) {
+            if self.allowed(p.pos[0][i], y, radius) {
                 continue;
             }
             let new = [p.pos[0][i], y, p.pos[2][i]];
             let d = [0, 1, 2].map(|a| dt * p.vel[a][i]);
             let old = [0, 1, 2].map(|a| new[a] - d[a]);
             let at = |t: f64| [0, 1, 2].map(|a| old[a] + t * d[a]);
-            let clear = |r: [f64; 3]| c.vertical_clearance(r[0], r[1]) > 0.0;
+            let clear = |r: [f64; 3]| {
+                if radius == 0.0 {
+                    c.vertical_clearance(r[0], r[1]) > 0.0
+                } else {
+                    self.allowed(r[0], r[1], radius)
+                }
+            };
             let (mut inside_t, mut outside_t) = (0.0, 1.0);
             for _ in 0..60 {
                 let mid = 0.5 * (inside_t + outside_t);
@@ -141,7 +166,7 @@ impl BounceBack {
                 reflected
             } else if clear(old) {
                 old
-            } else {
+            } else if radius == 0.0 {
                 // Only round-off in r − Δt·v can land here: lift the particle just off the surface.
                 let mut r = old;
                 let h = c.lower_surface(r[0]);
@@ -151,6 +176,19 @@ impl BounceBack {
                     c.ly - h - 1e-9
                 };
                 r
+            } else {
+                // A colloid whose start was not allowed either (round-off, or a rough corner): back along the
+                // normal of its nearest surface point to one radius from it.
+                let near = c.nearest(old[0], old[1]);
+                let (ex, ey) = (old[0] - near.point[0], old[1] - near.point[1]);
+                let len = (ex * ex + ey * ey).sqrt().max(1e-12);
+                let sign = if c.in_channel(old[0], old[1]) { 1.0 } else { -1.0 };
+                let lift = radius * (1.0 + 1e-9);
+                [
+                    near.point[0] + sign * ex / len * lift,
+                    near.point[1] + sign * ey / len * lift,
+                    old[2],
+                ]
             };
             let side = (put[1] > 0.5 * c.ly) as usize;
             for a in 0..3 {
@@ -160,5 +198,101 @@ impl BounceBack {
             }
             counts[s] += 1;
         }
+    }
+}
+
+/// The id the wall surface has in the noise of colloid–wall lubrication: no particle has it (ids stay below
+/// 2³¹), so these numbers are independent of every pair's.
+pub const WALL_KEY: u32 = u32::MAX;
+
+/// Lubrication between colloids and the wall surface (MODEL.md "Colloid–wall"): a sphere–plane squeeze force
+/// along the normal at the nearest surface point, resisting the colloid's normal velocity (the wall is at rest).
+#[derive(Clone, Debug)]
+pub struct WallLubrication {
+    channel: Channel,
+    /// Per species, the lubrication of its particles against the surface, if declared.
+    per_species: Vec<Option<Lubrication>>,
+    radius: Vec<f64>,
+    /// The forces of the last [`WallLubrication::apply`]: particle index, force on it, and the vector from the
+    /// surface point to its centre (for the stress).
+    last: Vec<(u32, [f64; 3], [f64; 3])>,
+}
+
+impl WallLubrication {
+    /// None when no species lubricates against the wall.
+    pub fn new(channel: Channel, per_species: Vec<Option<Lubrication>>, radius: Vec<f64>) -> Option<Self> {
+        per_species.iter().any(Option::is_some).then(|| Self {
+            channel,
+            per_species,
+            radius,
+            last: Vec::new(),
+        })
+    }
+
+    /// Adds the force on every colloid within the activation gap to its force, seeing the velocities `predicted`
+    /// (the particles' own where None) and the step's `noise` (keyed by the colloid's id and [`WALL_KEY`]);
+    /// returns the force on the lower and on the upper wall (the reactions).
+    pub fn apply(
+        &mut self,
+        p: &mut Particles,
+        predicted: Option<&[Vec<f64>; 3]>,
+        noise: PairNoise,
+        inv_sqrt_dt: f64,
+    ) -> [[f64; 3]; 2] {
+        let c = &self.channel;
+        let Particles {
+            pos,
+            vel,
+            force,
+            species,
+            id,
+        } = p;
+        let vel = predicted.unwrap_or(vel);
+        let mut on_walls = [[0.0; 3]; 2];
+        self.last.clear();
+        for i in 0..species.len() {
+            let s = species[i] as usize;
+            let Some(lub) = self.per_species[s] else {
+                continue;
+            };
+            let radius = self.radius[s];
+            let (x, y) = (pos[0][i], pos[1][i]);
+            let margin = c.ridge_top() + radius + lub.activation;
+            if y > margin && y < c.ly - margin {
+                continue;
+            }
+            let near = c.nearest(x, y);
+            let gap = near.distance - radius;
+            if gap >= lub.activation || near.distance <= 0.0 {
+                continue;
+            }
+            let n = [(x - near.point[0]) / near.distance, (y - near.point[1]) / near.distance, 0.0];
+            let theta = noise.theta(id[i], WALL_KEY) * inv_sqrt_dt;
+            let f = lub.evaluate(gap, n[0] * vel[0][i] + n[1] * vel[1][i], theta);
+            let side = (y > 0.5 * c.ly) as usize;
+            let fv = n.map(|na| f * na);
+            for a in 0..3 {
+                force[a][i] += fv[a];
+                on_walls[side][a] -= fv[a];
+            }
+            self.last.push((i as u32, fv, n.map(|na| na * near.distance)));
+        }
+        on_walls
+    }
+
+    /// Adds the configurational stress of the last forces to `out[i]`: −½·r^a·F^b with r from the surface point
+    /// to the centre, the colloid's half of the pair (the wall's half, like that of the frozen points, is not
+    /// recorded).
+    pub fn add_stress(&self, out: &mut [[f64; 6]]) {
+        for &(i, f, r) in &self.last {
+            for (a, w) in plugflow_forces::stress_components(r, f).iter().enumerate() {
+                out[i as usize][a] -= 0.5 * w;
+            }
+        }
+    }
+
+    /// Σ r·F of the last forces (their part of the virial).
+    pub fn virial(&self) -> f64 {
+        self.last.iter().map(|(_, f, r)| f[0] * r[0] + f[1] * r[1] + f[2] * r[2]).sum()
     }
 }

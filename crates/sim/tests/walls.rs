@@ -151,7 +151,7 @@ fn a_particle_driven_into_a_planar_wall_is_mirrored_and_reversed() {
         thickness: 1.0,
         ly: 12.0,
     };
-    let b = BounceBack::new(c, vec![true], vec![2.0]);
+    let b = BounceBack::new(c, vec![true], vec![2.0], vec![0.0]);
     let mut p = Particles::default();
     // Drifted by Δt·v = (0.02, −0.05, 0.01) from (3, 1.03, 2) to (3.02, 0.98, 2.01): 0.02 past the surface.
     p.push(0, 0, [3.02, 0.98, 2.01], [2.0, -5.0, 1.0]);

@@ -2,8 +2,8 @@
 //! geometry (and a noise value where the interaction is stochastic) to the scalar force along r̂ = (r_i − r_j)/r
 //! acting on i; j receives the opposite.
 //!
-//! `dpd` acts in the kernel today; `double_layer` and `lubrication` (the colloid interactions of MODEL.md) are
-//! tested units waiting for the colloid species (issue 4).
+//! `dpd` acts in the DPD kernel (`PairForces`), `double_layer` and `lubrication` in the colloid–colloid kernel
+//! (`contact`); `lubrication` also acts between a colloid and the wall surface (`plugflow-sim`'s walls).
 
 pub mod double_layer;
 pub mod dpd;

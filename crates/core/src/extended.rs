@@ -1,0 +1,194 @@
+//! Pair lists for finite-size particles (colloids).
+//!
+//! A colloid of radius R reaches R + r_c to a point particle and 2R + h_c to another colloid, two to three times
+//! the points' range. One list at the longest range would hold some 27 times the candidates the point pairs need,
+//! so the finite-size particles get lists of their own, built right after the point list from the same sorted
+//! particles (and so on the same rebuild trigger; see [`crate::NeighborList::with_extended`]):
+//!
+//! - `with_points`: in the row of each finite-size particle, the point particles within its reach, found by a
+//!   stencil of point-list cells wide enough for that reach;
+//! - `between`: pairs of finite-size particles, found by testing every such pair under the minimum image (they
+//!   are few: 528 in the paper's densest suspension, 140 000 tests per rebuild).
+//!
+//! Both are half lists of [`PairSlots`] over all particles, so the force kernels and their gathers treat them like
+//! the point list.
+
+use rayon::prelude::*;
+
+use crate::{AXES, CellGrid, GeometryError, PairSlots, Particles, SimBox};
+
+#[derive(Clone, Debug)]
+pub struct ExtendedLists {
+    /// Per species, its radius (0 for point particles).
+    radius: Vec<f64>,
+    /// Per species pair `a·n + b`, the centre-to-centre range of the interactions between them (0: none).
+    range: Vec<f64>,
+    skin: f64,
+    lengths: [f64; 3],
+    /// Cells of the point grid to each side that the `with_points` search visits, per axis.
+    stencil: [usize; 3],
+    with_points: PairSlots,
+    between: PairSlots,
+}
+
+impl ExtendedLists {
+    /// Lists for species of the given radii, where `range[a·n + b]` is the centre-to-centre range of what acts
+    /// between species a and b (0 where nothing does), for the point list `point_cutoff + skin` wide.
+    ///
+    /// Fails when the box is too small: a finite-size pair must be found under one periodic image only, so its
+    /// range plus the skin must be below half of every box length.
+    pub fn new(
+        simbox: &SimBox,
+        radius: Vec<f64>,
+        range: Vec<f64>,
+        point_cutoff: f64,
+        skin: f64,
+    ) -> Result<Self, GeometryError> {
+        let n = radius.len();
+        assert_eq!(range.len(), n * n, "one range per species pair");
+        let lengths = simbox.lengths();
+        let longest = range.iter().copied().fold(0.0, f64::max) + skin;
+        let grid = CellGrid::new(simbox, point_cutoff + skin)?;
+        let widths = grid.cell_widths();
+        let dims = grid.dims();
+        let mut stencil = [0; 3];
+        for a in 0..3 {
+            if longest >= 0.5 * lengths[a] {
+                return Err(GeometryError::BoxTooSmall {
+                    axis: AXES[a],
+                    length: lengths[a],
+                    needed: 2.0 * longest,
+                });
+            }
+            // The cells within `longest` of any point of the centre cell.
+            stencil[a] = (longest / widths[a]).ceil() as usize;
+            if 2 * stencil[a] + 1 > dims[a] {
+                return Err(GeometryError::BoxTooSmall {
+                    axis: AXES[a],
+                    length: lengths[a],
+                    needed: (2 * stencil[a] + 1) as f64 * (point_cutoff + skin),
+                });
+            }
+        }
+        Ok(Self {
+            radius,
+            range,
+            skin,
+            lengths,
+            stencil,
+            with_points: PairSlots::empty(simbox),
+            between: PairSlots::empty(simbox),
+        })
+    }
+
+    pub fn radii(&self) -> &[f64] {
+        &self.radius
+    }
+
+    /// Finite-size particles (rows) with the point particles in their reach.
+    pub fn with_points(&self) -> &PairSlots {
+        &self.with_points
+    }
+
+    /// Pairs of finite-size particles.
+    pub fn between(&self) -> &PairSlots {
+        &self.between
+    }
+
+    /// Builds both lists from `p`, wrapped and sorted by the point list's `grid`.
+    pub(crate) fn build(&mut self, p: &Particles, grid: &CellGrid, shifts: &[[f64; 3]; 27]) {
+        let species = self.radius.len();
+        let finite: Vec<u32> = (0..p.len() as u32)
+            .filter(|&i| self.radius[p.species[i as usize] as usize] > 0.0)
+            .collect();
+        let [x, y, z] = &p.pos;
+        let reach2 = |si: u16, sj: u16| {
+            let r = self.range[si as usize * species + sj as usize];
+            if r > 0.0 { (r + self.skin).powi(2) } else { -1.0 }
+        };
+        let dims = grid.dims().map(|d| d as isize);
+        let stencil = self.stencil.map(|s| s as isize);
+        let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
+            .par_iter()
+            .with_min_len(16)
+            .map(|&i| {
+                let iu = i as usize;
+                let si = p.species[iu];
+                let c = grid.coords_of([x[iu], y[iu], z[iu]]);
+                let mut row = Vec::new();
+                for dx in -stencil[0]..=stencil[0] {
+                    for dy in -stencil[1]..=stencil[1] {
+                        for dz in -stencil[2]..=stencil[2] {
+                            let mut cell = [0usize; 3];
+                            let mut s = [0usize; 3];
+                            for (a, d) in [dx, dy, dz].into_iter().enumerate() {
+                                let raw = c[a] as isize + d;
+                                // Past the high face the neighbour's image is x_j + L, so r_i − r_j gains −L.
+                                let (k, shift) = if raw < 0 {
+                                    (raw + dims[a], 2)
+                                } else if raw >= dims[a] {
+                                    (raw - dims[a], 0)
+                                } else {
+                                    (raw, 1)
+                                };
+                                cell[a] = k as usize;
+                                s[a] = shift;
+                            }
+                            let code = (s[0] * 9 + s[1] * 3 + s[2]) as u8;
+                            let sh = shifts[code as usize];
+                            for j in grid.members(grid.index(cell)) {
+                                let sj = p.species[j];
+                                if self.radius[sj as usize] > 0.0 {
+                                    continue;
+                                }
+                                let d2 = (x[iu] - x[j] + sh[0]).powi(2)
+                                    + (y[iu] - y[j] + sh[1]).powi(2)
+                                    + (z[iu] - z[j] + sh[2]).powi(2);
+                                if d2 < reach2(si, sj) {
+                                    row.push((j as u32, code));
+                                }
+                            }
+                        }
+                    }
+                }
+                // Slot order by neighbour index, so that the list is the same however the stencil is walked.
+                row.sort_unstable();
+                (i, row)
+            })
+            .collect();
+        self.with_points.set_rows(p.len(), &rows);
+
+        let l = self.lengths;
+        let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
+            .par_iter()
+            .enumerate()
+            .with_min_len(16)
+            .map(|(k, &i)| {
+                let iu = i as usize;
+                let si = p.species[iu];
+                let mut row = Vec::new();
+                for &j in &finite[k + 1..] {
+                    let ju = j as usize;
+                    let mut d2 = 0.0;
+                    let mut s = [1usize; 3];
+                    for (a, pos) in [x, y, z].into_iter().enumerate() {
+                        let mut d = pos[iu] - pos[ju];
+                        if d > 0.5 * l[a] {
+                            d -= l[a];
+                            s[a] = 0;
+                        } else if d < -0.5 * l[a] {
+                            d += l[a];
+                            s[a] = 2;
+                        }
+                        d2 += d * d;
+                    }
+                    if d2 < reach2(si, p.species[ju]) {
+                        row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
+                    }
+                }
+                (i, row)
+            })
+            .collect();
+        self.between.set_rows(p.len(), &rows);
+    }
+}
