@@ -140,6 +140,82 @@ impl Channel {
         }
     }
 
+    /// Every surface point, on either wall, at which the distance from (x, y) is locally smallest and below
+    /// `reach`: one per face for the piecewise-linear shapes (segments, flanks included), one per local minimum
+    /// along the sinusoid, one per wall for planar. A sphere in a concave corner touches two faces at once; an
+    /// overlap energy summed over these points, unlike one of the nearest point alone, is smooth there.
+    pub fn points_within(&self, x: f64, y: f64, reach: f64) -> Vec<SurfacePoint> {
+        let mut out = Vec::new();
+        for side in [Side::Lower, Side::Upper] {
+            let yl = if side == Side::Lower { y } else { self.ly - y };
+            // Only a surface within `reach` vertically of the ridge tops can be within reach.
+            if yl > self.ridge_top() + reach {
+                continue;
+            }
+            let mut found: Vec<(f64, [f64; 2])> = Vec::new();
+            match self.topology {
+                Topology::Planar => found.push(((yl - self.thickness).abs(), [x, self.thickness])),
+                Topology::Sawtooth | Topology::Square => {
+                    self.polyline_segments(x, reach, |a, b| {
+                        let (d, q) = segment_distance([x, yl], a, b);
+                        // A vertex shared by two segments is one point.
+                        if d < reach && !found.iter().any(|(_, f)| *f == q) {
+                            found.push((d, q));
+                        }
+                    });
+                }
+                Topology::Sinusoid => self.sinusoid_minima(x, yl, reach, &mut found),
+            }
+            for (distance, mut point) in found {
+                if side == Side::Upper {
+                    point[1] = self.ly - point[1];
+                }
+                out.push(SurfacePoint { side, distance, point });
+            }
+        }
+        out
+    }
+
+    /// Calls `f` with every segment of the lower polyline within `reach` of x along x.
+    fn polyline_segments(&self, x: f64, reach: f64, mut f: impl FnMut([f64; 2], [f64; 2])) {
+        let (l, t, a) = (self.wavelength, self.thickness, self.amplitude);
+        let first = ((x - reach) / l).floor() as i64 - 1;
+        let last = ((x + reach) / l).floor() as i64 + 1;
+        for k in first..=last {
+            let x0 = k as f64 * l;
+            let vertices: &[[f64; 2]] = match self.topology {
+                Topology::Sawtooth => &[[x0, t], [x0 + l, t + a], [x0 + l, t]],
+                _ => &[
+                    [x0, t],
+                    [x0, t + a],
+                    [x0 + 0.5 * l, t + a],
+                    [x0 + 0.5 * l, t],
+                    [x0 + l, t],
+                ],
+            };
+            for seg in vertices.windows(2) {
+                f(seg[0], seg[1]);
+            }
+        }
+    }
+
+    /// The local minima of the distance from (x, y) to the lower sinusoid that are below `reach`.
+    fn sinusoid_minima(&self, x: f64, y: f64, reach: f64, out: &mut Vec<(f64, [f64; 2])>) {
+        let d2 = |s: f64| (s - x).powi(2) + (self.lower_surface(s) - y).powi(2);
+        let step = self.wavelength / SINE_SAMPLES as f64;
+        let n = (reach / step).ceil() as i64 + 2;
+        let samples: Vec<f64> = (-n..=n).map(|k| d2(x + k as f64 * step)).collect();
+        for k in 1..samples.len() - 1 {
+            if samples[k] <= samples[k - 1] && samples[k] < samples[k + 1] {
+                let s = refine_minimum(&d2, x + (k as i64 - n) as f64 * step, step);
+                let d = d2(s).sqrt();
+                if d < reach {
+                    out.push((d, [s, self.lower_surface(s)]));
+                }
+            }
+        }
+    }
+
     /// The nearest point of the lower surface to (x, y), from either side of it.
     pub fn nearest_on_lower(&self, x: f64, y: f64) -> SurfacePoint {
         // The vertical distance bounds the true one, so only surface points within it along x can be nearer.
@@ -157,29 +233,13 @@ impl Channel {
     }
 
     fn nearest_on_polyline(&self, x: f64, y: f64, bound: f64) -> (f64, [f64; 2]) {
-        let (l, t, a) = (self.wavelength, self.thickness, self.amplitude);
-        let first = ((x - bound) / l).floor() as i64 - 1;
-        let last = ((x + bound) / l).floor() as i64 + 1;
         let mut best = (f64::INFINITY, [x, y]);
-        for k in first..=last {
-            let x0 = k as f64 * l;
-            let vertices: &[[f64; 2]] = match self.topology {
-                Topology::Sawtooth => &[[x0, t], [x0 + l, t + a], [x0 + l, t]],
-                _ => &[
-                    [x0, t],
-                    [x0, t + a],
-                    [x0 + 0.5 * l, t + a],
-                    [x0 + 0.5 * l, t],
-                    [x0 + l, t],
-                ],
-            };
-            for seg in vertices.windows(2) {
-                let (d, q) = segment_distance([x, y], seg[0], seg[1]);
-                if d < best.0 {
-                    best = (d, q);
-                }
+        self.polyline_segments(x, bound, |a, b| {
+            let (d, q) = segment_distance([x, y], a, b);
+            if d < best.0 {
+                best = (d, q);
             }
-        }
+        });
         best
     }
 
@@ -194,20 +254,26 @@ impl Channel {
                 best = s;
             }
         }
-        // The squared distance is unimodal within one sample spacing of its minimum at this resolution.
-        let (mut lo, mut hi) = (best - step, best + step);
-        for _ in 0..100 {
-            let m1 = lo + (hi - lo) / 3.0;
-            let m2 = hi - (hi - lo) / 3.0;
-            if d2(m1) < d2(m2) {
-                hi = m2;
-            } else {
-                lo = m1;
-            }
-        }
-        let s = 0.5 * (lo + hi);
+        let s = refine_minimum(&d2, best, step);
         (d2(s).sqrt(), [s, self.lower_surface(s)])
     }
+}
+
+/// Ternary search for the minimum of `f` within `step` of `guess`: the squared distance to the sinusoid is
+/// unimodal within one sample spacing of a minimum at the sampling resolution. 60 rounds narrow the bracket by
+/// (2/3)^60 ≈ 3e-11 to below 1e-12 r_c; the distance, quadratic in the error at a minimum, is exact to round-off.
+fn refine_minimum(f: &impl Fn(f64) -> f64, guess: f64, step: f64) -> f64 {
+    let (mut lo, mut hi) = (guess - step, guess + step);
+    for _ in 0..60 {
+        let m1 = lo + (hi - lo) / 3.0;
+        let m2 = hi - (hi - lo) / 3.0;
+        if f(m1) < f(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Distance from `p` to the segment a–b, and the nearest point.

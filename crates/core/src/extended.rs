@@ -48,22 +48,28 @@ impl ExtendedLists {
         assert_eq!(range.len(), n * n, "one range per species pair");
         let lengths = simbox.lengths();
         let longest = range.iter().copied().fold(0.0, f64::max) + skin;
+        // The `with_points` stencil needs only the reach of colloid–point pairs.
+        let to_points = (0..n * n)
+            .filter(|&t| (radius[t / n] > 0.0) != (radius[t % n] > 0.0))
+            .map(|t| range[t])
+            .fold(0.0, f64::max)
+            + skin;
         let grid = CellGrid::new(simbox, point_cutoff + skin)?;
         let widths = grid.cell_widths();
         let dims = grid.dims();
         let mut stencil = [0; 3];
         for a in 0..3 {
             if longest >= 0.5 * lengths[a] {
-                return Err(GeometryError::BoxTooSmall {
+                return Err(GeometryError::TooSmallForColloids {
                     axis: AXES[a],
                     length: lengths[a],
                     needed: 2.0 * longest,
                 });
             }
-            // The cells within `longest` of any point of the centre cell.
-            stencil[a] = (longest / widths[a]).ceil() as usize;
+            // The cells within reach of any point of the centre cell.
+            stencil[a] = (to_points / widths[a]).ceil() as usize;
             if 2 * stencil[a] + 1 > dims[a] {
-                return Err(GeometryError::BoxTooSmall {
+                return Err(GeometryError::TooSmallForColloids {
                     axis: AXES[a],
                     length: lengths[a],
                     needed: (2 * stencil[a] + 1) as f64 * (point_cutoff + skin),

@@ -46,6 +46,15 @@ pub enum GeometryError {
         length: f64,
         needed: f64,
     },
+    #[error(
+        "box length along {axis} ({length}) is too short for the colloids' interactions: their lists need at least \
+         {needed} (a pair must be found under one periodic image only); enlarge the box"
+    )]
+    TooSmallForColloids {
+        axis: char,
+        length: f64,
+        needed: f64,
+    },
     #[error("neighbour cutoff must be positive and finite, got {0}")]
     BadCutoff(f64),
     #[error("neighbour skin must be non-negative and finite, got {0}")]

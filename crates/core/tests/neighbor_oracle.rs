@@ -3,7 +3,7 @@
 
 use std::collections::BTreeSet;
 
-use plugflow_core::{NeighborList, Particles, SimBox};
+use plugflow_core::{ExtendedLists, NeighborList, PairSlots, Particles, SimBox};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -175,4 +175,79 @@ fn build_sorts_particles_by_cell_and_keeps_ids() {
     let mut ids = p.id.clone();
     ids.sort();
     assert_eq!(ids, (0..300).collect::<Vec<u32>>());
+}
+
+/// The slots of `slots` as unordered id pairs; panics on a pair listed twice or a stored image that is not the
+/// minimum image.
+fn slot_pairs(slots: &PairSlots, simbox: &SimBox, p: &Particles) -> BTreeSet<(u32, u32)> {
+    let mut out = BTreeSet::new();
+    for i in 0..p.len() {
+        for (k, &j) in slots.row_range(i).zip(slots.row(i)) {
+            let j = j as usize;
+            let key = (p.id[i].min(p.id[j]), p.id[i].max(p.id[j]));
+            assert!(out.insert(key), "pair {key:?} listed twice");
+            let d = slots.separation(p, i, k);
+            for a in 0..3 {
+                let mi = simbox.minimum_image(p.pos[a][i] - p.pos[a][j], a);
+                assert!((d[a] - mi).abs() < 1e-12, "slot {k}: {} vs {mi}", d[a]);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn colloids_are_paired_by_their_own_lists_at_their_own_ranges() {
+    // Species 0: points; 1: colloids of R = 1.25. Point–colloid range R + 1 = 2.25, colloid–colloid 2R + 1 = 3.5.
+    let simbox = SimBox::new([12.0, 11.0, 13.0]).unwrap();
+    let mut p = random_particles(&simbox, 1500, 21);
+    for i in 0..p.len() {
+        if i % 10 == 0 {
+            p.species[i] = 1;
+        }
+    }
+    let (cutoff, skin) = (1.0, 0.3);
+    let range = vec![0.0, 2.25, 2.25, 3.5];
+    let ext = ExtendedLists::new(&simbox, vec![0.0, 1.25], range, cutoff, skin).unwrap();
+    let mut list = NeighborList::new(&simbox, cutoff, skin).unwrap().with_extended(ext);
+    list.build(&simbox, &mut p);
+    let within = |reach: f64, wanted: fn(u16, u16) -> bool| -> BTreeSet<(u32, u32)> {
+        let all = brute_force(&simbox, &p, reach);
+        let species: std::collections::HashMap<u32, u16> =
+            p.id.iter().copied().zip(p.species.iter().copied()).collect();
+        all.into_iter()
+            .filter(|(a, b)| wanted(species[a], species[b]))
+            .collect()
+    };
+    let ext = list.extended().expect("extended lists");
+    assert_eq!(
+        listed(&list, &p),
+        within(cutoff + skin, |a, b| a == 0 && b == 0),
+        "the point list holds point pairs only"
+    );
+    assert_eq!(
+        slot_pairs(ext.with_points(), &simbox, &p),
+        within(2.25 + skin, |a, b| a != b),
+        "colloid–point pairs within R + r_c + skin"
+    );
+    assert_eq!(
+        slot_pairs(ext.between(), &simbox, &p),
+        within(3.5 + skin, |a, b| a == 1 && b == 1),
+        "colloid pairs within 2R + h_c + skin"
+    );
+    // Rows of the colloid–point list belong to colloids.
+    for i in 0..p.len() {
+        if p.species[i] == 0 {
+            assert!(ext.with_points().row(i).is_empty());
+        }
+    }
+}
+
+#[test]
+fn a_box_too_small_for_the_colloid_range_is_refused() {
+    // 3.5 + 0.3 must stay below half of every length, so that a pair has one image only.
+    let simbox = SimBox::new([7.0, 12.0, 12.0]).unwrap();
+    let err = ExtendedLists::new(&simbox, vec![0.0, 1.25], vec![0.0, 2.25, 2.25, 3.5], 1.0, 0.3)
+        .expect_err("too small");
+    assert!(err.to_string().contains("along x"), "{err}");
 }

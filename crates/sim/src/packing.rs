@@ -18,8 +18,8 @@ use plugflow_core::channel::Channel;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// The relative gap left between touching spheres (and between a sphere and a wall), so that round-off in later
-/// use never turns a contact into an overlap.
+/// The relative gap left between touching spheres, so that round-off in later use never turns a contact into an
+/// overlap (walls get none; see `forces`).
 const MARGIN: f64 = 1e-3;
 /// Above this φ of the free volume, monodisperse spheres cannot be packed at random; asked for more, the
 /// generator says so at once instead of iterating.
@@ -117,7 +117,7 @@ pub fn pack(req: &PackingRequest) -> Result<Packing, PackingError> {
                 match &req.channel {
                     None => break p,
                     Some(c) => {
-                        if c.in_channel(p[0], p[1]) && c.nearest(p[0], p[1]).distance >= 0.5 * sigma
+                        if c.in_channel(p[0], p[1]) && c.nearest(p[0], p[1]).distance >= r
                         {
                             break p;
                         }
@@ -276,6 +276,9 @@ fn forces(
 ) -> (Vec<[f64; 3]>, f64) {
     let mut f = vec![[0.0; 3]; x.len()];
     let mut worst: f64 = 0.0;
+    // Walls get no margin: the bounce-back allows a centre exactly R from a surface, and a square well of
+    // λ = 4·σ_c = 5 is exactly one diameter wide, so a colloid in it touches both flanks.
+    let contact = req.radius;
     for &(i, j) in pairs {
         let s = separation(req, &x[i], &x[j]);
         let r2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
@@ -294,29 +297,35 @@ fn forces(
     if let Some(c) = &req.channel {
         // Only centres between a wall and the ridge tops (plus a radius) can touch a surface.
         let (lo, hi) = (
-            c.ridge_top() + 0.5 * sigma,
-            c.ly - c.ridge_top() - 0.5 * sigma,
+            c.ridge_top() + contact,
+            c.ly - c.ridge_top() - contact,
         );
         for (i, p) in x.iter().enumerate() {
             if p[1] > lo && p[1] < hi {
                 continue;
             }
-            let near = c.nearest(p[0], p[1]);
             let inside = !c.in_channel(p[0], p[1]);
-            // A centre pushed into a wall is pushed back out along the line to its nearest surface point.
-            let d = if inside {
-                -near.distance
-            } else {
-                near.distance
-            };
-            let overlap = 0.5 * sigma - d;
-            if overlap > 0.0 {
+            if inside {
+                // A centre pushed into a wall is pushed back out along the line to its nearest surface point.
+                let near = c.nearest(p[0], p[1]);
+                let overlap = contact + near.distance;
+                worst = worst.max(overlap);
+                let (ex, ey) = (near.point[0] - p[0], near.point[1] - p[1]);
+                let len = (ex * ex + ey * ey).sqrt().max(1e-12);
+                f[i][0] += overlap * ex / len;
+                f[i][1] += overlap * ey / len;
+                continue;
+            }
+            // One overlap term per face in reach, so that a sphere in a concave corner (the foot of a sawtooth's
+            // drop, a square well's bottom corners, a sinusoid trough narrower than the sphere) feels every face
+            // it touches; with the nearest face alone the force flips between faces and FIRE never settles.
+            for near in c.points_within(p[0], p[1], contact) {
+                let overlap = contact - near.distance;
                 worst = worst.max(overlap);
                 let (ex, ey) = (p[0] - near.point[0], p[1] - near.point[1]);
                 let len = (ex * ex + ey * ey).sqrt();
                 let (nx, ny) = if len > 1e-12 {
-                    let sign = if inside { -1.0 } else { 1.0 };
-                    (sign * ex / len, sign * ey / len)
+                    (ex / len, ey / len)
                 } else {
                     (0.0, if p[1] < 0.5 * c.ly { 1.0 } else { -1.0 })
                 };
@@ -461,6 +470,7 @@ mod tests {
     use super::*;
     use plugflow_core::channel::Topology;
 
+    /// The paper's 12 × 50 × 12 channel (L_x as given); rough walls of A = 2σ_c = 2.5 and λ = 5.
     fn paper_channel(topology: Topology, lx: f64) -> PackingRequest {
         let rough = topology != Topology::Planar;
         PackingRequest {
@@ -494,33 +504,55 @@ mod tests {
             start.elapsed().as_secs_f64()
         );
         assert!((p.phi_box - 0.60).abs() < 1e-3 && (p.phi_free - 0.625).abs() < 1e-3);
-        assert!(p.min_gap > 0.0 && p.min_wall_gap > 0.0, "overlap left");
+        assert!(
+            p.min_gap > 0.0 && p.min_wall_gap > -crate::walls::CONTACT_TOLERANCE,
+            "overlap left"
+        );
         // fcc gives 0.57; a random packing of 528 spheres (≈ 3 000 bonds) gives a few hundredths.
         assert!(p.q6 < 0.15, "Q6 = {}: ordered", p.q6);
     }
 
+    /// Packs `phi` of the free volume of `req`'s channel; panics with the reason if it cannot.
+    fn pack_fraction(mut req: PackingRequest, phi: f64, what: &str) -> Packing {
+        let [lx, _, lz] = req.simbox.lengths();
+        let v = lx * lz * req.channel.expect("walls").mean_gap();
+        req.count = (phi * v / (4.0 / 3.0 * std::f64::consts::PI * 1.25f64.powi(3))).round() as usize;
+        let p = pack(&req).unwrap_or_else(|e| panic!("{what}: {e}"));
+        eprintln!(
+            "{what}: {} colloids, φ_free {:.4}, φ_box {:.4}, {} iterations, Q6 {:.3}, {:.2} s",
+            req.count, p.phi_free, p.phi_box, p.iterations, p.q6, p.seconds
+        );
+        assert!(
+            p.min_gap > 0.0 && p.min_wall_gap > -crate::walls::CONTACT_TOLERANCE,
+            "{what}: overlap left ({:e} R to a wall)",
+            p.min_wall_gap
+        );
+        assert!(p.q6 < 0.15, "{what}: Q6 = {}: ordered", p.q6);
+        assert!(p.seconds < 60.0, "{what}: took {:.1} s", p.seconds);
+        p
+    }
+
     #[test]
-    fn rough_channels_pack_too() {
+    fn the_planar_channel_packs_to_phi_free_0_60() {
+        let p = pack_fraction(paper_channel(Topology::Planar, 12.0), 0.60, "planar φ_free 0.60");
+        assert!((p.phi_free - 0.60).abs() < 2e-3);
+    }
+
+    #[test]
+    fn rough_channels_pack_to_phi_free_0_60() {
+        // The paper's rough walls: A = 2σ_c = 2.5, λ = 2σ_c = 2.5 (L_x = 12.5) and λ = 4σ_c = 5 (L_x = 10).
+        // Square wells of λ = 2.5 are 1.25 wide, narrower than a colloid: their volume counts as free but no
+        // colloid can use it, so φ_free = 0.60 there is φ ≈ 0.635 of the volume centres can reach, and jams
+        // (a clear error after the iteration budget); that channel is packed to 0.55.
         for t in [Topology::Sinusoid, Topology::Sawtooth, Topology::Square] {
-            let mut req = paper_channel(t, 10.0);
-            // φ_free = 0.55 of the rough channel's free volume.
-            let v = 10.0 * 12.0 * req.channel.expect("walls").mean_gap();
-            req.count = (0.55 * v / (4.0 / 3.0 * std::f64::consts::PI * 1.25f64.powi(3))) as usize;
-            let start = std::time::Instant::now();
-            let p = pack(&req).unwrap_or_else(|e| panic!("{t:?}: {e}"));
-            eprintln!(
-                "{t:?}: {} colloids, φ_free {:.3}, {} iterations, Q6 {:.3}, {:.2} s",
-                req.count,
-                p.phi_free,
-                p.iterations,
-                p.q6,
-                start.elapsed().as_secs_f64()
-            );
-            assert!(
-                p.min_gap > 0.0 && p.min_wall_gap > 0.0,
-                "{t:?}: overlap left"
-            );
-            assert!(p.q6 < 0.15, "{t:?}: Q6 = {}", p.q6);
+            for (lambda, lx) in [(2.5, 12.5), (5.0, 10.0)] {
+                let mut req = paper_channel(t, lx);
+                if let Some(c) = &mut req.channel {
+                    c.wavelength = lambda;
+                }
+                let phi = if t == Topology::Square && lambda == 2.5 { 0.55 } else { 0.60 };
+                pack_fraction(req, phi, &format!("{t:?} λ = {lambda}"));
+            }
         }
     }
 

@@ -874,8 +874,14 @@ impl Scene {
                             &key("species"),
                             format!(
                                 "lubrication acts between two finite-size species, or between one and the wall \
-                                 species; {} – {} is neither",
-                                names[0], names[1]
+                                 species; {} – {} is neither{}",
+                                names[0],
+                                names[1],
+                                if file.walls.is_none() {
+                                    " (the scene has no [walls] section, so no species is the wall)"
+                                } else {
+                                    ""
+                                }
                             ),
                         ));
                     }
@@ -1007,15 +1013,7 @@ impl Scene {
                     lubrication: wall_lubrication,
                 })
             }
-            _ => {
-                if wall_lubrication.iter().any(Option::is_some) {
-                    return Err(bad(
-                        "pairs",
-                        "lubrication against a wall needs a [walls] section".into(),
-                    ));
-                }
-                None
-            }
+            _ => None,
         };
 
         let o = &file.output;

@@ -75,6 +75,10 @@ pub fn generate_points(scene: &Scene, walls: &Walls) -> Result<Vec<[f64; 3]>, Si
     Ok(points)
 }
 
+/// A colloid centre within this fraction of its radius inside the contact distance still counts as touching, not
+/// as overlapping the wall: the packing ends with contacts exact to about 1e-9·R.
+pub const CONTACT_TOLERANCE: f64 = 1e-8;
+
 /// Puts mobile particles that crossed a surface back into the channel (MODEL.md: "put back on the channel side
 /// and all its Cartesian velocity components are reversed"). A point particle bounces when it is past the
 /// surface, a colloid when its centre is closer to the surface than its radius.
@@ -101,7 +105,7 @@ impl BounceBack {
     /// both surfaces.
     fn allowed(&self, x: f64, y: f64, r: f64) -> bool {
         let c = &self.channel;
-        c.in_channel(x, y) && (r == 0.0 || c.nearest(x, y).distance >= r)
+        c.in_channel(x, y) && (r == 0.0 || c.nearest(x, y).distance >= r * (1.0 - CONTACT_TOLERANCE))
     }
 
     pub fn channel(&self) -> &Channel {

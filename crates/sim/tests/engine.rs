@@ -183,3 +183,91 @@ fn per_particle_stress_sums_to_minus_the_virial() {
     let xy: f64 = stress[0].iter().map(|t| t[3]).sum();
     assert!(xy.abs() < 0.05 * trace.abs());
 }
+
+/// A periodic suspension: 37 colloids of R = 1.25 (φ = 0.30) in the DPD solvent, with every colloid interaction
+/// of MODEL.md (colloid–fluid DPD from the surface, double layer, lubrication with its fluctuations).
+const SUSPENSION: &str = r#"
+seed = 5
+[box]
+lengths = [10.0, 10.0, 10.0]
+[run]
+dt = 0.005
+steps = 300
+[[species]]
+name = "fluid"
+mass = 1.0
+number_density = 3.0
+[[species]]
+name = "colloid"
+radius = 1.25
+volume_fraction = 0.30
+[[pairs]]
+kind = "dpd"
+species = ["fluid", "fluid"]
+a = 25.0
+gamma = 4.5
+[[pairs]]
+kind = "dpd"
+species = ["colloid", "fluid"]
+a = 12.5
+gamma = 4.5
+[[pairs]]
+kind = "double-layer"
+species = ["colloid", "colloid"]
+f0 = 25.0
+kappa = 5.0
+[[pairs]]
+kind = "lubrication"
+species = ["colloid", "colloid"]
+"#;
+
+fn suspension(overrides: &[&str]) -> Scene {
+    let sets: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Scene::from_toml(SUSPENSION, "suspension.toml".as_ref(), &sets).expect("scene")
+}
+
+#[test]
+fn a_suspension_conserves_momentum_and_restarts_bit_for_bit() {
+    // Colloid–fluid DPD, double layer and lubrication (with its random force) all act pairwise, so the total
+    // momentum stays at its initial zero to round-off (as for the fluid: < 1e-10 over 300 steps); a force
+    // applied to one side only would give O(1).
+    let s = suspension(&[]);
+    assert_eq!(s.species[1].count, 37);
+    let straight = run(&s, 2);
+    let p = straight.thermo().momentum;
+    assert!(p.iter().all(|v| v.abs() < 1e-10), "momentum {p:?}");
+    let resumed = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool")
+        .install(|| {
+            let mut e = Engine::new(&s).expect("engine");
+            for _ in 0..151 {
+                e.step();
+            }
+            let mut r = Engine::restore(&s, e.state()).expect("restore");
+            while r.step_count() < s.steps {
+                r.step();
+            }
+            r
+        });
+    assert_eq!(straight.state_sha256(), resumed.state_sha256(), "restart on 1 thread vs straight on 2");
+}
+
+#[test]
+fn suspension_stress_classes_sum_to_minus_the_virial() {
+    let s = suspension(&[]);
+    let e = run(&s, 2);
+    assert_eq!(e.stress_classes(), ["fluid_fluid", "fluid_colloid", "colloid_colloid"]);
+    let stress = e.particle_stress();
+    let trace: f64 = stress.iter().flatten().map(|t| t[0] + t[1] + t[2]).sum();
+    let thermo = e.thermo();
+    let n = e.particles().len() as f64;
+    let virial = 3.0 * 1000.0 * thermo.pressure - 3.0 * (n - 1.0) * thermo.kt;
+    assert!((trace + virial).abs() < 1e-9 * virial.abs(), "Σ trace S = {trace}, −virial = {}", -virial);
+    // Every class carries stress: the colloid classes are not silently empty.
+    for (k, class) in stress.iter().enumerate() {
+        let t: f64 = class.iter().map(|t| t[0] + t[1] + t[2]).sum();
+        assert!(t.abs() > 1.0, "class {} has trace {t}", e.stress_classes()[k]);
+    }
+}

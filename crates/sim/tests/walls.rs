@@ -190,3 +190,78 @@ fn walled_runs_are_identical_for_one_and_two_threads() {
     };
     assert_eq!(run(1), run(2));
 }
+
+/// Colloids (R = 1.25, φ_free ≈ 0.3) with the solvent in a 10 × 14 × 8 channel, everything pushed down into the
+/// lower wall and along x, so that colloids hit the surface often.
+fn colloid_channel(topology: &str) -> Scene {
+    let text = CHANNEL
+        .replace("lengths = [10.0, 12.0, 6.0]", "lengths = [10.0, 14.0, 8.0]")
+        .replace("dt = 0.02", "dt = 0.01")
+        .replace(
+            "[[pairs]]\nkind = \"dpd\"\nspecies = [\"fluid\", \"fluid\"]",
+            "[[species]]\nname = \"colloid\"\nradius = 1.25\nvolume_fraction = 0.3\n\
+             [[pairs]]\nkind = \"dpd\"\nspecies = [\"colloid\", \"fluid\"]\na = 12.5\ngamma = 4.5\n\
+             [[pairs]]\nkind = \"dpd\"\nspecies = [\"colloid\", \"wall\"]\na = 12.5\ngamma = 4.5\n\
+             [[pairs]]\nkind = \"double-layer\"\nspecies = [\"colloid\", \"colloid\"]\nf0 = 25.0\nkappa = 5.0\n\
+             [[pairs]]\nkind = \"lubrication\"\nspecies = [\"colloid\", \"colloid\"]\n\
+             [[pairs]]\nkind = \"lubrication\"\nspecies = [\"colloid\", \"wall\"]\n\
+             [[pairs]]\nkind = \"dpd\"\nspecies = [\"fluid\", \"fluid\"]",
+        )
+        .replace("force = [0.3, 0.0, 0.0]\nspecies = [\"fluid\"]", "force = [0.3, -2.0, 0.0]\nspecies = [\"fluid\", \"colloid\"]");
+    let mut sets = vec![format!("walls.topology={topology}")];
+    let text = if topology == "planar" {
+        sets.push("walls.amplitude=0".into());
+        text.replace("wavelength = 5.0\n", "")
+    } else {
+        text
+    };
+    Scene::from_toml(&text, "colloid-channel.toml".as_ref(), &sets).expect("scene")
+}
+
+#[test]
+fn no_colloid_centre_ever_comes_closer_to_a_surface_than_its_radius() {
+    for topology in TOPOLOGIES {
+        let s = colloid_channel(topology);
+        let colloid = s.species.iter().position(|sp| sp.radius > 0.0).expect("colloids") as u16;
+        let mut e = Engine::new(&s).expect("engine");
+        let c = channel(&e);
+        for step in 1..=s.steps {
+            e.step();
+            let p = e.particles();
+            for i in 0..p.len() {
+                let (x, y) = (p.pos[0][i], p.pos[1][i]);
+                if p.species[i] == 0 {
+                    assert!(c.in_channel(x, y), "{topology}, step {step}: fluid in a wall");
+                } else if p.species[i] == colloid {
+                    let d = c.nearest(x, y).distance;
+                    assert!(
+                        c.in_channel(x, y) && d >= 1.25 * (1.0 - plugflow_sim::walls::CONTACT_TOLERANCE),
+                        "{topology}, step {step}: colloid {} at ({x}, {y}) is {d} from the surface",
+                        p.id[i]
+                    );
+                }
+            }
+        }
+        let bounced = e.bounce_backs()[colloid as usize];
+        eprintln!("{topology}: {bounced} colloid bounce-backs, {} fluid", e.bounce_backs()[0]);
+        // Meaningful only if colloids did reach the surface.
+        assert!(bounced > 10, "{topology}: only {bounced} colloid bounce-backs");
+        assert!(e.find_non_finite().is_none());
+    }
+}
+
+#[test]
+fn suspension_runs_are_identical_for_one_and_two_threads() {
+    let s = colloid_channel("sawtooth");
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        pool.install(|| {
+            let mut e = Engine::new(&s).expect("engine");
+            for _ in 0..200 {
+                e.step();
+            }
+            (e.state_sha256(), e.bounce_backs().to_vec(), e.thermo().pressure.to_bits())
+        })
+    };
+    assert_eq!(run(1), run(2));
+}
