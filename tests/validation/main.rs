@@ -4,5 +4,6 @@
 //! New checks go in a new module here, named after the physics.
 
 mod channel;
+mod suspension;
 mod temperature_and_pressure;
 mod viscosity;

@@ -42,6 +42,10 @@ enum Command {
         /// Print no progress.
         #[arg(long)]
         quiet: bool,
+        /// Start from the particles of this checkpoint (another run's `checkpoint.bin`, e.g. a developed flow to
+        /// continue with a different time step) instead of a fresh configuration. Species and counts must match.
+        #[arg(long, value_name = "CHECKPOINT")]
+        initial: Option<PathBuf>,
     },
     /// Continue the run in DIR from its last checkpoint (after a crash, a kill, or to extend it with --steps).
     /// The result is bit-identical to a run that was never interrupted.
@@ -146,9 +150,10 @@ fn run(cli: Cli) -> Result<()> {
             out,
             threads,
             quiet,
+            initial,
         } => {
             let scene = scene.load()?;
-            advance(&scene, &out, threads, quiet, false)
+            advance(&scene, &out, threads, quiet, false, initial.as_deref())
         }
         Command::Resume {
             dir,
@@ -161,7 +166,7 @@ fn run(cli: Cli) -> Result<()> {
                 .into_iter()
                 .collect();
             let scene = Scene::load(&dir.join("scene.toml"), &overrides)?;
-            advance(&scene, &dir, threads, quiet, true)
+            advance(&scene, &dir, threads, quiet, true, None)
         }
     }
 }
@@ -173,6 +178,7 @@ fn advance(
     threads: Option<usize>,
     quiet: bool,
     resume: bool,
+    initial: Option<&Path>,
 ) -> Result<()> {
     let threads =
         threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -181,7 +187,7 @@ fn advance(
         .num_threads(threads)
         .build()
         .context("starting threads")?;
-    let summary = match pool.install(|| session::execute(scene, out, threads, quiet, resume)) {
+    let summary = match pool.install(|| session::execute(scene, out, threads, quiet, resume, initial)) {
         Ok(summary) => summary,
         Err(e) => {
             // A failure before the step loop (wall generation, a bad checkpoint) leaves its reason too.

@@ -114,6 +114,7 @@ pub fn execute(
     threads: usize,
     quiet: bool,
     resume: bool,
+    initial: Option<&Path>,
 ) -> Result<RunSummary> {
     let hash = scene.trajectory_hash();
     let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
@@ -161,7 +162,14 @@ pub fn execute(
             scene.output.profile_bin_width,
             scene.species.len(),
         );
-        let engine = Engine::new(scene)?;
+        let engine = match initial {
+            None => Engine::new(scene)?,
+            Some(path) => {
+                let (_, state): (_, EngineState) = checkpoint::read(path)?;
+                Engine::from_state(scene, state)
+                    .with_context(|| format!("starting from {}", path.display()))?
+            }
+        };
         if let Some(p) = engine.packing() {
             let json = serde_json::to_string_pretty(p)?;
             crate::rundir::write_atomic(&out.join("packing.json"), json.as_bytes())?;

@@ -116,6 +116,32 @@ impl Engine {
         Ok(engine)
     }
 
+    /// An engine for `scene` that starts at step 0 from the particles of another run's checkpointed `state` (an
+    /// equilibrated or flowing configuration, to be run on with, say, another time step or body force). The
+    /// species and their particle numbers must match the scene's; forces are recomputed, positions and
+    /// velocities kept.
+    pub fn from_state(scene: &Scene, state: EngineState) -> Result<Self, SimError> {
+        let bad = |message: String| SimError::Checkpoint { message };
+        let p = state.particles;
+        let mut counts = vec![0u64; scene.species.len()];
+        for &s in &p.species {
+            match counts.get_mut(s as usize) {
+                Some(c) => *c += 1,
+                None => return Err(bad(format!("it has species {s}, the scene only {}", scene.species.len()))),
+            }
+        }
+        for (sp, &n) in scene.species.iter().zip(&counts) {
+            // Wall points are cut from a fluid, so their number is only expected; every other count is exact.
+            if !sp.frozen && sp.count != n {
+                return Err(bad(format!(
+                    "it holds {n} {} particles, the scene {}",
+                    sp.name, sp.count
+                )));
+            }
+        }
+        Self::with_particles(scene, p, 0)
+    }
+
     /// How the colloids of a fresh engine were packed (None without colloids, or for a restored engine).
     pub fn packing(&self) -> Option<&Packing> {
         self.packing.as_ref()
