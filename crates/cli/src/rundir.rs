@@ -35,7 +35,7 @@ impl RunDir {
         let path = dir.join("thermo.csv");
         let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut thermo = BufWriter::new(file);
-        write!(thermo, "step,time,kT,pressure,px,py,pz")?;
+        write!(thermo, "step,time,kT,pressure,px,py,pz,kT_peculiar")?;
         for (_, name) in scene.temperature_columns() {
             write!(thermo, ",kT_{name}")?;
         }
@@ -101,6 +101,7 @@ impl RunDir {
             "{},{},{},{},{:e},{:e},{:e}",
             s.step, s.time, s.kt, s.pressure, px, py, pz
         )?;
+        write!(self.thermo, ",{}", s.kt_peculiar)?;
         for &k in &self.temperatures {
             write!(self.thermo, ",{}", s.species_kt[k])?;
         }

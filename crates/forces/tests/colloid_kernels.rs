@@ -24,13 +24,13 @@ fn tables(kt: f64) -> (PairTable, ContactTable) {
 
 /// The force on each particle (by id) from the colloid lists alone: colloid–point DPD and colloid contacts.
 fn colloid_forces(mut p: Particles, kt: f64) -> Vec<[f64; 3]> {
-    let simbox = SimBox::new([10.0, 10.0, 10.0]).unwrap();
+    let simbox = SimBox::new([10.0, 10.0, 10.0]).expect("box");
     let (pairs, contacts) = tables(kt);
-    let ext = ExtendedLists::new(&simbox, vec![0.0, R], vec![0.0, R + 1.0, R + 1.0, 2.0 * R + 1.0], 1.0, 0.3)
-        .unwrap();
-    let mut list = NeighborList::new(&simbox, 1.0, 0.3).unwrap().with_extended(ext);
+    let ranges = vec![0.0, R + 1.0, R + 1.0, 2.0 * R + 1.0];
+    let ext = ExtendedLists::new(&simbox, vec![0.0, R], ranges, 1.0, 0.3).expect("lists");
+    let mut list = NeighborList::new(&simbox, 1.0, 0.3).expect("list").with_extended(ext);
     list.build(&simbox, &mut p);
-    let ext = list.extended().unwrap();
+    let ext = list.extended().expect("extended lists");
     let vel = p.vel.clone();
     let noise = PairNoise::for_step(5, 7);
     let mut dpd = PairForces::new();

@@ -257,6 +257,7 @@ fn thermo_units(species: &[String], meta: &Provenance) -> BTreeMap<String, Strin
         ("px", "m r_c/tau"),
         ("py", "m r_c/tau"),
         ("pz", "m r_c/tau"),
+        ("kT_peculiar", "energy"),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v.to_string()))
@@ -291,6 +292,7 @@ fn thermo_schema(species: &[String], meta: &Provenance) -> SchemaRef {
         Field::new("px", DataType::Float64, false),
         Field::new("py", DataType::Float64, false),
         Field::new("pz", DataType::Float64, false),
+        Field::new("kT_peculiar", DataType::Float64, false),
     ];
     for (_, name) in &meta.temperatures {
         fields.push(Field::new(format!("kT_{name}"), DataType::Float64, false));
@@ -488,6 +490,7 @@ fn thermo_batch(
         f(&|r| r.momentum[0]),
         f(&|r| r.momentum[1]),
         f(&|r| r.momentum[2]),
+        f(&|r| r.kt_peculiar),
     ];
     for &(k, _) in temperatures {
         columns.push(f(&|r| r.species_kt.get(k).copied().unwrap_or(f64::NAN)));
@@ -500,7 +503,7 @@ fn thermo_batch(
                 .collect::<Vec<_>>(),
         )));
     }
-    if schema.fields().len() > 7 + temperatures.len() + species {
+    if schema.fields().len() > 8 + temperatures.len() + species {
         for c in 0..12 {
             let (which, side, a) = (c / 6, (c / 3) % 2, c % 3);
             columns.push(f(&|r| {

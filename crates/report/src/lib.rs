@@ -7,8 +7,10 @@
 //! - [`figure`]: the [`figure::Figure`] trait and [`figure::save`], which renders one to `stem.png` and
 //!   `stem.svg`; PNG text needs a TrueType font, found once per process ([`figure::font_path`]).
 //! - [`walls`]: a slice through a channel's wall: points coloured by species, and the analytic surfaces.
+//! - [`profile`]: the mean velocity of each species across the channel (a run's `profile.csv`).
 
 pub mod figure;
+pub mod profile;
 pub mod walls;
 
 pub use figure::{Figure, ReportError, save};

@@ -23,7 +23,7 @@ pub struct WallSlice {
 }
 
 /// Colours by species order: wall points dark, mobile species bright.
-const PALETTE: [RGBColor; 4] = [
+pub(crate) const PALETTE: [RGBColor; 4] = [
     RGBColor(31, 119, 180),
     RGBColor(90, 90, 90),
     RGBColor(214, 39, 40),

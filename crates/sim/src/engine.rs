@@ -13,6 +13,12 @@ use crate::scene::NeighborRanges;
 use crate::walls::{self, BounceBack, WallLubrication};
 use crate::{SimError, init};
 
+/// Width of the y slabs whose mean flow the peculiar temperatures are taken relative to, in r_c. Thin, because
+/// the velocity varies across a slab in a shear layer (by γ̇·w, adding γ̇²w²/36 to kT: 0.002 at γ̇ = 1); the three
+/// degrees of freedom each occupied slab takes are subtracted, so the estimate stays unbiased however few
+/// particles a slab holds.
+const THERMO_BIN: f64 = 0.25;
+
 /// Particles per parallel task of the integrator loops (fixed: the split must not depend on the thread count).
 const CHUNK: usize = 4096;
 
@@ -519,8 +525,14 @@ impl Engine {
         let mut twice_kinetic = 0.0;
         let mut momentum = [0.0; 3];
         let mut wall_force = self.wall_lubrication_force;
-        let mut species_kinetic = vec![0.0; self.species.len()];
-        let mut species_count = vec![0usize; self.species.len()];
+        let ns = self.species.len();
+        let ly = self.simbox.lengths()[1];
+        let bins = ((ly / THERMO_BIN).floor() as usize).max(1);
+        let bin_of = |y: f64| ((y.rem_euclid(ly) / ly * bins as f64) as usize).min(bins - 1);
+        // Per species and y slab: the particle count and the sum of the velocities (the local mean flow).
+        let mut count = vec![0usize; ns * bins];
+        let mut flow = vec![[0.0; 3]; ns * bins];
+
         let half = 0.5 * self.simbox.lengths()[1];
         for i in 0..p.len() {
             let s = p.species[i] as usize;
@@ -534,32 +546,55 @@ impl Engine {
             }
             let m = sp.mass;
             let (vx, vy, vz) = (p.vel[0][i], p.vel[1][i], p.vel[2][i]);
-            let e = m * (vx * vx + vy * vy + vz * vz);
-            twice_kinetic += e;
-            species_kinetic[s] += e;
-            species_count[s] += 1;
+            twice_kinetic += m * (vx * vx + vy * vy + vz * vz);
+            let k = s * bins + bin_of(p.pos[1][i]);
+            count[k] += 1;
+            for (f, v) in flow[k].iter_mut().zip([vx, vy, vz]) {
+                *f += v;
+            }
             momentum[0] += m * vx;
             momentum[1] += m * vy;
             momentum[2] += m * vz;
         }
         let dof = (3 * self.mobile - 3) as f64;
-        // The three degrees of freedom of the total momentum are shared out by particle number, so that the
-        // species temperatures, weighted by their degrees of freedom, average to kT exactly.
-        let species_kt = species_kinetic
-            .iter()
-            .zip(&species_count)
-            .map(|(&e, &n)| {
-                if n == 0 {
+        // The peculiar temperatures: velocities relative to the mean flow of the particle's species in its y
+        // slab, over the degrees of freedom left (three per particle, less three per occupied slab).
+        let mut peculiar = vec![0.0; ns];
+        for (k, f) in flow.iter_mut().enumerate() {
+            if count[k] > 0 {
+                f.iter_mut().for_each(|v| *v /= count[k] as f64);
+            }
+        }
+        for i in 0..p.len() {
+            let s = p.species[i] as usize;
+            if self.species[s].frozen {
+                continue;
+            }
+            let u = flow[s * bins + bin_of(p.pos[1][i])];
+            peculiar[s] += self.species[s].mass
+                * (0..3).map(|a| (p.vel[a][i] - u[a]).powi(2)).sum::<f64>();
+        }
+        let species_dof: Vec<usize> = (0..ns)
+            .map(|s| {
+                let slabs = &count[s * bins..(s + 1) * bins];
+                3 * slabs.iter().sum::<usize>() - 3 * slabs.iter().filter(|&&c| c > 0).count()
+            })
+            .collect();
+        let species_kt = (0..ns)
+            .map(|s| {
+                if self.species[s].frozen || species_dof[s] == 0 {
                     f64::NAN
                 } else {
-                    e / (3.0 * n as f64 * (1.0 - 1.0 / self.mobile as f64))
+                    peculiar[s] / species_dof[s] as f64
                 }
             })
             .collect();
+        let kt_peculiar = peculiar.iter().sum::<f64>() / species_dof.iter().sum::<usize>().max(1) as f64;
         ThermoSample {
             step: self.step,
             time: self.step as f64 * self.dt,
             kt: twice_kinetic / dof,
+            kt_peculiar,
             species_kt,
             pressure: (twice_kinetic + self.virial()) / (3.0 * self.simbox.volume()),
             momentum,

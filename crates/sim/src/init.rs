@@ -60,7 +60,7 @@ pub fn fill(scene: &Scene, points: &[[f64; 3]]) -> Result<(Particles, Option<Pac
         let scale = (scene.kt / s.mass).sqrt();
         for n in 0..s.count as usize {
             let pos = if s.radius > 0.0 {
-                centres[n]
+                centres.get(n).copied().unwrap_or_default()
             } else {
                 loop {
                     let r = [0, 1, 2].map(|a| scene.simbox.wrap(rng.random::<f64>() * l[a], a));

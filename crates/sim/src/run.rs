@@ -39,6 +39,9 @@ pub trait Observer {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct RunState {
     pub kts: Vec<f64>,
+    /// The peculiar temperature (relative to the local flow) at the same samples.
+    #[serde(default)]
+    pub peculiar_kts: Vec<f64>,
     /// Per species, its temperature at the same samples.
     #[serde(default)]
     pub species_kts: Vec<Vec<f64>>,
@@ -87,6 +90,8 @@ pub struct RunSummary {
     pub equilibrated_particle_steps_per_second: f64,
     pub temperature_mean: f64,
     pub temperature_stderr: f64,
+    /// The temperature relative to the local flow (`ThermoSample::kt_peculiar`): what the thermostat holds.
+    pub peculiar_temperature: crate::thermo::Estimate,
     pub pressure_mean: f64,
     pub pressure_stderr: f64,
     /// Fraction of the run left out of the means, and the number of samples in them.
@@ -225,6 +230,7 @@ pub fn continue_run(
             check_stable(engine, scene, &s)?;
             if sampled {
                 state.kts.push(s.kt);
+                state.peculiar_kts.push(s.kt_peculiar);
                 state.species_kts.resize(s.species_kt.len(), Vec::new());
                 for (series, &t) in state.species_kts.iter_mut().zip(&s.species_kt) {
                     // Frozen species have none (NaN), which JSON, and so the checkpoint, could not hold.
@@ -292,6 +298,7 @@ pub fn continue_run(
         equilibrated_particle_steps_per_second: n as f64 * after_steps as f64 / after,
         temperature_mean: t.mean,
         temperature_stderr: t.stderr,
+        peculiar_temperature: block_estimate(&state.peculiar_kts, out.blocks),
         pressure_mean: p.mean,
         pressure_stderr: p.stderr,
         equilibration_fraction: out.equilibration_fraction,
@@ -335,17 +342,20 @@ fn check_stable(engine: &Engine, scene: &Scene, s: &ThermoSample) -> Result<(), 
             .unwrap_or_else(|| format!("kT = {}, p = {}", s.kt, s.pressure));
         return unstable(cause);
     }
-    if s.kt > RUNAWAY_FACTOR * kt {
+    // Temperatures relative to the local flow: in a fast channel flow the laboratory-frame kT holds the flow's
+    // kinetic energy too (U²/3 ≈ 170 at the paper's plug velocity of 22.7).
+    if s.kt_peculiar > RUNAWAY_FACTOR * kt {
         return unstable(format!(
-            "the temperature ran away to kT = {:.3} (thermostat at {kt})",
-            s.kt
+            "the temperature ran away to kT = {:.3} relative to the local flow (thermostat at {kt})",
+            s.kt_peculiar
         ));
     }
     // A few hundred colloids can heat up long before the whole system does.
     for (sp, &t) in scene.species.iter().zip(&s.species_kt) {
         if t > RUNAWAY_FACTOR * kt {
             return unstable(format!(
-                "the temperature of the {} particles ran away to kT = {t:.3} (thermostat at {kt})",
+                "the temperature of the {} particles ran away to kT = {t:.3} relative to their local flow \
+                 (thermostat at {kt})",
                 sp.name
             ));
         }

@@ -16,8 +16,12 @@ pub struct ThermoSample {
     pub time: f64,
     #[serde(rename = "kT")]
     pub kt: f64,
-    /// Per species in scene order, Σ m v² over its degrees of freedom (3 per particle less its share of the three
-    /// of the total momentum); NaN for frozen species.
+    /// The peculiar temperature: Σ m (v − u)² over the degrees of freedom left, u the mean velocity of the
+    /// particle's species in its y slab of 0.25 r_c (3 dof per particle less 3 per occupied slab). It is the
+    /// thermostat's temperature in a flow, where the laboratory-frame kT also holds the flow's kinetic energy.
+    #[serde(rename = "kT_peculiar")]
+    pub kt_peculiar: f64,
+    /// Per species in scene order, its peculiar temperature as above; NaN for frozen species.
     pub species_kt: Vec<f64>,
     pub pressure: f64,
     pub momentum: [f64; 3],

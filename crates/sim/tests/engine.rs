@@ -271,3 +271,24 @@ fn suspension_stress_classes_sum_to_minus_the_virial() {
         assert!(t.abs() > 1.0, "class {} has trace {t}", e.stress_classes()[k]);
     }
 }
+
+#[test]
+fn a_suspension_past_its_time_step_limit_stops_with_the_step_and_the_cause() {
+    // At Δt = 0.05 the lubrication friction of a close pair (ζ ≤ 705 m/τ on a reduced mass of 12.3) is far past
+    // the explicit integrator's limit ζ·Δt/m < 2: the colloids blow up within a few steps.
+    let s = suspension(&[
+        "run.dt=0.05",
+        "run.steps=2000",
+        "output.thermo_interval=1",
+        "output.sample_interval=1",
+    ]);
+    let mut e = Engine::new(&s).expect("engine");
+    let err = plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
+    let msg = err.to_string();
+    eprintln!("{msg}");
+    assert!(msg.contains("unstable at step") && msg.contains("reduce run.dt"), "{msg}");
+    assert!(
+        msg.contains("colloid") || msg.contains("non-finite") || msg.contains("ran away"),
+        "the cause is named: {msg}"
+    );
+}

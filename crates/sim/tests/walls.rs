@@ -265,3 +265,19 @@ fn suspension_runs_are_identical_for_one_and_two_threads() {
     };
     assert_eq!(run(1), run(2));
 }
+
+#[test]
+fn bounce_backs_past_the_limit_stop_the_run_naming_the_species() {
+    // Thermal motion alone bounces ≈ 1.45·Δt = 0.03 times per near-wall particle per step at Δt = 0.02
+    // (docs/validation.md); with the limit at 0.01 the first thermo row stops the run.
+    let mut s = scene("planar");
+    s.max_bounce_rate = 0.01;
+    s.output.thermo_interval = 50;
+    let mut e = Engine::new(&s).expect("engine");
+    let err = plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("unstable at step 50") && msg.contains("near-wall fluid particle") && msg.contains("run.max_bounce_rate"),
+        "{msg}"
+    );
+}
