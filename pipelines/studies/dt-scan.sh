@@ -2,8 +2,11 @@
 # The time-step limit of the dense suspension (issue 4): the φ = 0.60 planar channel at F_D = 0.12
 # (pipelines/scenes/suspension-60.toml), continued from a developed flow (a checkpoint of that scene) for the same
 # simulated time at each Δt. A Δt is stable when the run ends with finite values, the peculiar temperature of
-# each species within 5 % of kT, and colloid bounce-backs rare (no warning: below 0.05 per near-wall colloid per
-# step); a run past the limit must end with plugflow's stability error, which is recorded.
+# each species within 5 % of its value at the smallest Δt of the scan, and colloid bounce-backs rare (no warning:
+# below 0.05 per near-wall colloid per step); a run past the limit must end with plugflow's stability error,
+# which is recorded. (The reference is the smallest Δt, not kT = 1: in the driven suspension the solvent flows
+# through the pores of the colloid plug, and that pore-scale flow, which no slab mean removes, adds a few per
+# cent to the peculiar temperature at any Δt.)
 # Writes reports/dt-scan/dt-scan.csv and dt-scan.md.
 # Usage: pipelines/studies/dt-scan.sh CHECKPOINT [TIME=25] [DTS="0.002 0.005 ..."]
 set -euo pipefail
@@ -50,11 +53,12 @@ python3 - "$rows" "$out" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
 out = sys.argv[2]
+ref = min((r for r in rows if r["status"] == "ok"), key=lambda r: r["dt"], default={})
 def stable(r):
     if r["status"] != "ok": return False
-    kts = [v for k, v in r.items() if k.startswith("kT_") and k != "kT_peculiar"]
+    kts = [(k, v) for k, v in r.items() if k.startswith("kT_") and k != "kT_peculiar"]
     frequent = any("near-wall colloid" in w for w in r.get("warnings", []))
-    return all(abs(t - 1) < 0.05 for t in kts) and not frequent
+    return all(abs(v / ref[k] - 1) < 0.05 for k, v in kts) and not frequent
 for r in rows: r["stable"] = stable(r)
 keys = ["dt", "steps", "status", "stable", "kT_fluid", "kT_colloid", "bounce_fluid_per_particle_step",
         "bounce_colloid_per_particle_step", "wall_seconds", "px_last", "error"]
@@ -70,6 +74,7 @@ with open(f"{out}/dt-scan.md", "w") as f:
         f.write(f"| {r['dt']} | {r['steps']} | {outcome} | {r.get('kT_fluid', float('nan')):.4f} | "
                 f"{r.get('kT_colloid', float('nan')):.4f} | {r.get('bounce_colloid_per_particle_step', float('nan')):.2e} | "
                 f"{r.get('wall_seconds', float('nan')):.1f} |\n")
-    f.write(f"\nLargest stable Δt (every smaller one stable too): {limit}\n")
+    f.write(f"\nReference for the temperatures: Δt = {ref.get('dt')}. Largest stable Δt (every smaller one stable "
+            f"too): {limit}\n")
 print(open(f"{out}/dt-scan.md").read())
 PY

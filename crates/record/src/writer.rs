@@ -2,7 +2,7 @@
 //! MCAP file, wall points once to `walls.parquet`.
 //!
 //! Crash safety comes from the checkpoint boundaries. At each, the current Parquet parts are closed (written
-//! under `part-NNNNN.parquet.partial`, renamed when complete, so a reader never sees half a part) and the MCAP
+//! under `.part-NNNNN.parquet.partial`, renamed when complete, so a reader never sees half a part) and the MCAP
 //! writer finishes its chunk and flushes, so every frame up to the checkpoint is complete on disk. A resumed run
 //! drops what came after its checkpoint: parts beyond it, and MCAP messages past its step (the file is rebuilt
 //! from its readable prefix).
@@ -90,9 +90,11 @@ impl PartitionedParquet {
     /// Writes `batch` as one row group of the open part (opening one if needed).
     fn write(&mut self, batch: &RecordBatch) -> Result<(), RecordError> {
         if self.writer.is_none() {
+            // Hidden (and not `.parquet`) while open: pyarrow, polars and DuckDB skip it when they read the
+            // directory of a run still going, instead of failing on a file without its footer.
             let path = self
                 .dir
-                .join(format!("part-{:05}.parquet.partial", self.next_part));
+                .join(format!(".part-{:05}.parquet.partial", self.next_part));
             let file = File::create(&path).map_err(|e| RecordError::io(&path, e))?;
             let w = ArrowWriter::try_new(file, self.schema.clone(), Some(self.props.clone()))
                 .map_err(|e| RecordError::parquet(&path, e))?;
@@ -111,7 +113,7 @@ impl PartitionedParquet {
             return Ok(0);
         };
         w.close().map_err(|e| RecordError::parquet(&partial, e))?;
-        let done = partial.with_extension("");
+        let done = self.dir.join(format!("part-{:05}.parquet", self.next_part));
         std::fs::rename(&partial, &done).map_err(|e| RecordError::io(&done, e))?;
         self.next_part += 1;
         Ok(std::fs::metadata(&done).map(|m| m.len()).unwrap_or(0))
