@@ -49,9 +49,10 @@ figures: $(RUNS)/fluid/summary.json $(WALLS:%=$(FIGURES)/walls-%.png) ## run the
 	@cat $<; echo
 	@echo "and the wall topologies: $(WALLS:%=$(FIGURES)/walls-%.png) (and .svg)"
 
-bench: $(BIN) ## particle-steps/s on the standard fluid, 1 and 2 threads, beside LAMMPS where it can run
+bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMPS), recording cost, colloid cost
 	pipelines/bench/fluid-vs-lammps.sh
 	pipelines/bench/recording.sh
+	pipelines/bench/suspension.sh
 
 clean: ## remove build outputs and generated runs
 	$(CARGO) clean

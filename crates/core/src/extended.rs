@@ -7,8 +7,8 @@
 //!
 //! - `with_points`: in the row of each finite-size particle, the point particles within its reach, found by a
 //!   stencil of point-list cells wide enough for that reach;
-//! - `between`: pairs of finite-size particles, found by testing every such pair under the minimum image (they
-//!   are few: 528 in the paper's densest suspension, 140 000 tests per rebuild).
+//! - `between`: pairs of finite-size particles, found through a coarse cell grid of their own (cells at least
+//!   their longest reach wide), under the minimum image.
 //!
 //! Both are half lists of [`PairSlots`] over all particles, so the force kernels and their gathers treat them like
 //! the point list.
@@ -108,23 +108,51 @@ impl ExtendedLists {
             .filter(|&i| self.radius[p.species[i as usize] as usize] > 0.0)
             .collect();
         let [x, y, z] = &p.pos;
-        let reach2 = |si: u16, sj: u16| {
+        let pair_reach2 = |si: u16, sj: u16| {
             let r = self.range[si as usize * species + sj as usize];
             if r > 0.0 { (r + self.skin).powi(2) } else { -1.0 }
         };
         let dims = grid.dims().map(|d| d as isize);
         let stencil = self.stencil.map(|s| s as isize);
+        let widths = grid.cell_widths();
+        let reach_of = |si: u16| -> f64 {
+            (0..species)
+                .filter(|&sj| self.radius[sj] == 0.0)
+                .map(|sj| self.range[si as usize * species + sj])
+                .fold(0.0, f64::max)
+                + self.skin
+        };
         let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
             .par_iter()
             .with_min_len(16)
             .map(|&i| {
                 let iu = i as usize;
                 let si = p.species[iu];
-                let c = grid.coords_of([x[iu], y[iu], z[iu]]);
+                let r = [x[iu], y[iu], z[iu]];
+                let c = grid.coords_of(r);
+                // The colloid's offset inside its own cell, to skip stencil cells wholly out of reach.
+                let inside: [f64; 3] = std::array::from_fn(|a| r[a] - c[a] as f64 * widths[a]);
+                let gap = |a: usize, d: isize| -> f64 {
+                    match d.cmp(&0) {
+                        std::cmp::Ordering::Greater => d as f64 * widths[a] - inside[a],
+                        std::cmp::Ordering::Less => inside[a] + (-d - 1) as f64 * widths[a],
+                        std::cmp::Ordering::Equal => 0.0,
+                    }
+                };
+                let reach = reach_of(si);
+                let reach2 = reach * reach;
                 let mut row = Vec::new();
                 for dx in -stencil[0]..=stencil[0] {
+                    let gx = gap(0, dx).max(0.0).powi(2);
                     for dy in -stencil[1]..=stencil[1] {
+                        let gy = gx + gap(1, dy).max(0.0).powi(2);
+                        if gy >= reach2 {
+                            continue;
+                        }
                         for dz in -stencil[2]..=stencil[2] {
+                            if gy + gap(2, dz).max(0.0).powi(2) >= reach2 {
+                                continue;
+                            }
                             let mut cell = [0usize; 3];
                             let mut s = [0usize; 3];
                             for (a, d) in [dx, dy, dz].into_iter().enumerate() {
@@ -147,51 +175,84 @@ impl ExtendedLists {
                                 if self.radius[sj as usize] > 0.0 {
                                     continue;
                                 }
-                                let d2 = (x[iu] - x[j] + sh[0]).powi(2)
-                                    + (y[iu] - y[j] + sh[1]).powi(2)
-                                    + (z[iu] - z[j] + sh[2]).powi(2);
-                                if d2 < reach2(si, sj) {
+                                let d2 = (r[0] - x[j] + sh[0]).powi(2)
+                                    + (r[1] - y[j] + sh[1]).powi(2)
+                                    + (r[2] - z[j] + sh[2]).powi(2);
+                                if d2 < pair_reach2(si, sj) {
                                     row.push((j as u32, code));
                                 }
                             }
                         }
                     }
                 }
-                // Slot order by neighbour index, so that the list is the same however the stencil is walked.
+                // Slot order by neighbour index, for the gather's memory access.
                 row.sort_unstable();
                 (i, row)
             })
             .collect();
         self.with_points.set_rows(p.len(), &rows);
 
+        // Colloid pairs: the colloids binned into cells at least their longest pair reach wide, each colloid
+        // tested against the colloids after it (in storage order) in its own and the 26 neighbouring cells.
         let l = self.lengths;
+        let longest = self.range.iter().copied().fold(0.0, f64::max) + self.skin;
+        let n: [usize; 3] = std::array::from_fn(|a| ((l[a] / longest).floor() as usize).max(1));
+        let cell_of = |k: usize| -> [usize; 3] {
+            std::array::from_fn(|a| (([x, y, z][a][k].rem_euclid(l[a]) / l[a] * n[a] as f64) as usize).min(n[a] - 1))
+        };
+        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
+        let flat = |c: [usize; 3]| (c[0] * n[1] + c[1]) * n[2] + c[2];
+        for &i in &finite {
+            buckets[flat(cell_of(i as usize))].push(i);
+        }
         let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
             .par_iter()
-            .enumerate()
             .with_min_len(16)
-            .map(|(k, &i)| {
+            .map(|&i| {
                 let iu = i as usize;
                 let si = p.species[iu];
-                let mut row = Vec::new();
-                for &j in &finite[k + 1..] {
-                    let ju = j as usize;
-                    let mut d2 = 0.0;
-                    let mut s = [1usize; 3];
-                    for (a, pos) in [x, y, z].into_iter().enumerate() {
-                        let mut d = pos[iu] - pos[ju];
-                        if d > 0.5 * l[a] {
-                            d -= l[a];
-                            s[a] = 0;
-                        } else if d < -0.5 * l[a] {
-                            d += l[a];
-                            s[a] = 2;
+                let c = cell_of(iu);
+                let mut cells: Vec<usize> = Vec::with_capacity(27);
+                for dx in -1isize..=1 {
+                    for dy in -1isize..=1 {
+                        for dz in -1isize..=1 {
+                            let d = [dx, dy, dz];
+                            let k = flat(std::array::from_fn(|a| {
+                                (c[a] as isize + d[a]).rem_euclid(n[a] as isize) as usize
+                            }));
+                            // Fewer than three cells along an axis visit one cell more than once.
+                            if !cells.contains(&k) {
+                                cells.push(k);
+                            }
                         }
-                        d2 += d * d;
-                    }
-                    if d2 < reach2(si, p.species[ju]) {
-                        row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
                     }
                 }
+                let mut row = Vec::new();
+                for &k in &cells {
+                    for &j in &buckets[k] {
+                        if j <= i {
+                            continue;
+                        }
+                        let ju = j as usize;
+                        let mut d2 = 0.0;
+                        let mut s = [1usize; 3];
+                        for (a, pos) in [x, y, z].into_iter().enumerate() {
+                            let mut d = pos[iu] - pos[ju];
+                            if d > 0.5 * l[a] {
+                                d -= l[a];
+                                s[a] = 0;
+                            } else if d < -0.5 * l[a] {
+                                d += l[a];
+                                s[a] = 2;
+                            }
+                            d2 += d * d;
+                        }
+                        if d2 < pair_reach2(si, p.species[ju]) {
+                            row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
+                        }
+                    }
+                }
+                row.sort_unstable();
                 (i, row)
             })
             .collect();

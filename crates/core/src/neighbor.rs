@@ -177,7 +177,7 @@ impl NeighborList {
             vec![0; n]
         };
         let roles = &roles;
-        let any_role = roles.iter().any(|&r| r != 0);
+        let any_extended = roles.iter().any(|&r| r & EXTENDED != 0);
         let [x, y, z] = &p.pos;
         #[allow(clippy::type_complexity)]
         let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n)
@@ -199,6 +199,9 @@ impl NeighborList {
                         counts.push(0);
                         continue;
                     }
+                    // A local, so that the candidate loop below is unswitched on it: mobile rows of a scene
+                    // without colloids (all rows of a fluid, most of a walled channel) run without the mask.
+                    let masked = any_extended || roles[i] & FROZEN != 0;
                     // Branch-free compaction: every candidate is written, and the cursor advances only for those
                     // within reach. About a quarter are, so a branch here would be mispredicted constantly.
                     let runs = grid.runs(c);
@@ -230,8 +233,8 @@ impl NeighborList {
                                 *out_codes.get_unchecked_mut(found) = code;
                             }
                             let near = dx * dx + dy * dy + dz * dz < reach2;
-                            // A loop-invariant test: the compiler keeps a mask-free loop where no role is set.
-                            found += if any_role {
+                            // A loop-invariant test: the compiler keeps a mask-free loop for unmasked rows.
+                            found += if masked {
                                 near & (roles[first + t] & excluded == 0)
                             } else {
                                 near
