@@ -6,7 +6,7 @@ RUNS := data/runs
 SCENES := pipelines/scenes
 SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
-.PHONY: help build test validate figures bench clean
+.PHONY: help build test validate figures bench sample-run clean
 .DEFAULT_GOAL := help
 
 help: ## list the targets
@@ -49,10 +49,21 @@ figures: $(RUNS)/fluid/summary.json $(WALLS:%=$(FIGURES)/walls-%.png) ## run the
 	@cat $<; echo
 	@echo "and the wall topologies: $(WALLS:%=$(FIGURES)/walls-%.png) (and .svg)"
 
-bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMPS), recording cost, colloid cost
+bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMPS), recording and colloid cost; analysis speed
 	pipelines/bench/fluid-vs-lammps.sh
 	pipelines/bench/recording.sh
 	pipelines/bench/suspension.sh
+	pipelines/bench/analysis.sh
+
+# The small recorded run the analysis tests read (docs/analysis.md). Shipped in the repository, so it is rebuilt
+# only on request, never as a side effect of a new binary.
+sample-run: $(BIN) ## regenerate data/sample-run, the recorded run shipped for the analysis tests
+	rm -rf data/sample-run.tmp && $(BIN) simulate $(SCENES)/sample-channel.toml --out data/sample-run.tmp --threads 2
+	rm -rf data/sample-run && mkdir -p data/sample-run
+	cd data/sample-run.tmp && cp -r scene.toml manifest.json summary.json packing.json thermo.csv profile.csv \
+	  walls.parquet particles.parquet thermo.parquet ../sample-run/
+	rm -rf data/sample-run.tmp
+	du -sh data/sample-run
 
 clean: ## remove build outputs and generated runs
 	$(CARGO) clean

@@ -14,7 +14,7 @@ cd "$(dirname "$0")/../.."
 ckpt=${1:?usage: dt-scan.sh CHECKPOINT [TIME] [DTS]}
 time_units=${2:-25}
 dts=${3:-"0.002 0.004 0.006 0.008 0.01 0.012 0.015 0.02 0.03"}
-bin=target/release/plugflow
+bin=${PLUGFLOW:-target/release/plugflow}
 out=reports/dt-scan; mkdir -p "$out"
 rows=$(mktemp)
 for dt in $dts; do

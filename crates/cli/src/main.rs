@@ -4,6 +4,7 @@
 //! scene and prints what it would simulate; `plugflow draw-walls SCENE --out STEM` draws its wall. This is the only crate that uses `anyhow`, formats progress for a
 //! person, and knows file names of run directories.
 
+mod analyze;
 mod progress;
 mod rundir;
 mod session;
@@ -82,6 +83,12 @@ enum Command {
         #[arg(long, default_value_t = 1.0)]
         slice: f64,
     },
+    /// Analysis stages over recorded runs: re-binning, channel quantities, laws across runs (docs/analysis.md).
+    /// They read only the run directories, so any setting can be tried without rerunning a simulation.
+    Analyze {
+        #[command(subcommand)]
+        stage: analyze::Stage,
+    },
     /// Draw the mean velocity of each species across the channel from a run's `profile.csv` to OUT.png and
     /// OUT.svg.
     DrawProfile {
@@ -154,6 +161,7 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Analyze { stage } => analyze::run(stage),
         Command::DrawProfile { dir, out } => {
             let figure = profile_figure(&dir)?;
             let written = plugflow_report::save(&figure, &out)?;

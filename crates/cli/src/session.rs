@@ -170,6 +170,8 @@ pub fn execute(
                     .with_context(|| format!("starting from {}", path.display()))?
             }
         };
+        manifest.species = species_records(scene, &engine);
+        manifest.free_volume = Some(scene.free_volume());
         if let Some(p) = engine.packing() {
             let json = serde_json::to_string_pretty(p)?;
             crate::rundir::write_atomic(&out.join("packing.json"), json.as_bytes())?;
@@ -177,18 +179,18 @@ pub fn execute(
                 eprintln!(
                     "packed {} colloids in {:.1} s: φ_free = {:.4}, φ_box = {:.4}, Q6 = {:.3} (fcc 0.575, random ≈ 0), \
                      {} FIRE iterations, smallest gaps {:.1e} R (colloids) and {:.1e} R (walls)",
-                    p.count, p.seconds, p.phi_free, p.phi_box, p.q6, p.iterations, p.min_gap, p.min_wall_gap
+                    p.count,
+                    p.seconds,
+                    p.phi_free,
+                    p.phi_box,
+                    p.q6,
+                    p.iterations,
+                    p.min_gap,
+                    p.min_wall_gap
                 );
             }
         }
-        (
-            engine,
-            RunState::default(),
-            None,
-            profile,
-            manifest,
-            dir,
-        )
+        (engine, RunState::default(), None, profile, manifest, dir)
     };
     manifest
         .write(&out.join(MANIFEST))
@@ -266,4 +268,24 @@ pub fn execute(
     });
     session.dir.write_summary(&summary, recording)?;
     Ok(summary)
+}
+
+/// The resolved species for the manifest, with the particle counts of the engine as built.
+fn species_records(
+    scene: &Scene,
+    engine: &Engine,
+) -> Vec<plugflow_record::manifest::SpeciesRecord> {
+    let counts = plugflow_sim::run::species_counts(engine, scene.species.len());
+    scene
+        .species
+        .iter()
+        .zip(counts)
+        .map(|(s, particles)| plugflow_record::manifest::SpeciesRecord {
+            name: s.name.clone(),
+            mass: s.mass,
+            radius: s.radius,
+            particles,
+            frozen: s.frozen,
+        })
+        .collect()
 }

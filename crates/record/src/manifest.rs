@@ -30,7 +30,28 @@ pub struct Manifest {
     pub code_revision: String,
     /// Versions of the libraries that shape the output.
     pub crate_versions: BTreeMap<String, String>,
+    /// The species as the engine resolved them (masses and counts that the scene may leave implicit), so an
+    /// analysis of the records never needs the simulator. Empty in runs recorded before it was added.
+    #[serde(default)]
+    pub species: Vec<SpeciesRecord>,
+    /// The volume the mobile species fill (r_c³): the channel between the wall surfaces, or the box.
+    #[serde(default)]
+    pub free_volume: Option<f64>,
     pub sessions: Vec<Session>,
+}
+
+/// One species of a run, in declaration order (its index is the `species` column of the frames).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct SpeciesRecord {
+    pub name: String,
+    /// m_fluid.
+    pub mass: f64,
+    /// r_c; 0 for point particles.
+    pub radius: f64,
+    /// Particles of this species in the run (the wall points actually cut, for the frozen species).
+    pub particles: usize,
+    /// Frozen wall points: not in the frames (they are in `walls.parquet`).
+    pub frozen: bool,
 }
 
 /// The git revision this binary was built from (`-dirty` when the tree had changes).
@@ -60,6 +81,8 @@ impl Manifest {
             plugflow_version: env!("CARGO_PKG_VERSION").to_string(),
             code_revision: code_revision(),
             crate_versions,
+            species: Vec::new(),
+            free_volume: None,
             sessions: Vec::new(),
         }
     }

@@ -320,7 +320,8 @@ fn near_wall_counts(scene: &Scene, counts: &[usize]) -> Vec<f64> {
         .collect()
 }
 
-fn species_counts(engine: &Engine, species: usize) -> Vec<usize> {
+/// Particles per species index, frozen wall points included.
+pub fn species_counts(engine: &Engine, species: usize) -> Vec<usize> {
     let mut counts = vec![0; species];
     for &s in &engine.particles().species {
         counts[s as usize] += 1;

@@ -1,0 +1,60 @@
+//! # plugflow-analysis: the stress analysis of recorded runs
+//!
+//! Everything here reads only what a run left on disk (`scene.toml`, `manifest.json`, `particles.parquet/`,
+//! `thermo.parquet/`, docs/outputs.md) and never links the simulator, so any bin width, time window or criterion
+//! can be tried on existing runs without rerunning them. Data flows one way through three stages:
+//!
+//! - [`bins`]: re-binning of the frames along an axis (any width, offset and time window) into a [`Profile`]:
+//!   number densities, local solid fraction, mean velocities, the stress tensor per interaction class and in total
+//!   (kinetic part in the laboratory frame or relative to the bin's flow), and the fluctuations of paper Eq. 9;
+//! - [`channel`]: the quantities of one channel run read off its profile: slip and plug velocities, the shear
+//!   layer of paper Eq. 10, wall shear stress three ways, the momentum balance against the body force;
+//! - [`sweep`]: laws across runs: the power law in the shear layer, |τ_xx| in the plug against v_c, the wall
+//!   stress law of Benbow–Bridgwater, the yield surface per volume fraction (paper Table I) and the topology table
+//!   (paper Table II).
+//!
+//! The heavy pass (every particle of every frame) is a polars lazy query with projection and predicate pushdown;
+//! the per-bin statistics over the few thousand (frame, bin) rows it returns are plain Rust. Methods that cannot
+//! give an answer say so ([`AnalysisError`], or `None` with a reason where "not found" is a result, as for a
+//! profile without a plug).
+
+pub mod bins;
+pub mod channel;
+pub mod fit;
+pub mod run;
+pub mod sweep;
+pub mod table;
+
+pub use bins::{BinSpec, KineticFrame, Profile};
+pub use run::Run;
+
+use std::path::PathBuf;
+
+/// What can go wrong in an analysis; each names the run, the file or the quantity.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    #[error("{path}: {message}")]
+    Input { path: PathBuf, message: String },
+    #[error("{path}: reading the frames failed: {error}")]
+    Polars {
+        path: PathBuf,
+        error: polars::error::PolarsError,
+    },
+    #[error("{0}")]
+    Invalid(String),
+    #[error("{what}: {points} points, at least {needed} needed")]
+    TooFewPoints {
+        what: String,
+        points: usize,
+        needed: usize,
+    },
+    #[error("{what}: the least-squares system is singular ({reason})")]
+    Singular { what: String, reason: String },
+    #[error("{path}: {error}")]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+}
+
+pub type Result<T> = std::result::Result<T, AnalysisError>;

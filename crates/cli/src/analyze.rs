@@ -1,0 +1,359 @@
+//! `plugflow analyze`: the analysis stages over recorded runs (docs/analysis.md), a thin shell over
+//! `plugflow-analysis` that parses the options, names the output files and prints what it did.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::{Args, Subcommand, ValueEnum};
+use plugflow_analysis::channel::{Channel, ChannelSpec};
+use plugflow_analysis::sweep::Sweep;
+use plugflow_analysis::{BinSpec, KineticFrame, Profile, Run, table};
+use serde::Serialize;
+
+#[derive(Subcommand)]
+pub enum Stage {
+    /// Re-bin a run's frames into a profile table (bins.parquet, bins.csv, bins.json).
+    Bins {
+        /// The run directory.
+        run: PathBuf,
+        #[command(flatten)]
+        bins: BinArgs,
+        /// Output directory (default RUN/analysis).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The channel quantities of one run: slip, plug, shear layer (Eq. 10), wall stress, momentum balance
+    /// (channel.json, bins.*, momentum.*).
+    Channel {
+        run: PathBuf,
+        #[command(flatten)]
+        bins: BinArgs,
+        #[command(flatten)]
+        channel: ChannelArgs,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Laws across runs: power law in the layer, plug stress, wall-stress law, yield surfaces, topology table
+    /// (sweep.json, runs.*, topology.*, and each run's channel.json under OUT/runs/).
+    Sweep {
+        /// The run directories.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        #[command(flatten)]
+        bins: BinArgs,
+        #[command(flatten)]
+        channel: ChannelArgs,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Kinetic {
+    /// −m v v with the laboratory velocity (LAMMPS's default).
+    Lab,
+    /// −m (v − u)(v − u) with u the bin's mean flow.
+    Relative,
+}
+
+#[derive(Args)]
+pub struct BinArgs {
+    /// Axis of the bins.
+    #[arg(long, value_enum, default_value = "y")]
+    axis: Axis,
+    /// Bin width (r_c); the paper's is 2σ_c = 2.5.
+    #[arg(long, default_value_t = 2.5)]
+    width: f64,
+    /// Bin edges at OFFSET + k·WIDTH (r_c).
+    #[arg(long, default_value_t = 0.0)]
+    offset: f64,
+    /// Start of the time window (τ; default: the end of the scene's equilibration fraction).
+    #[arg(long)]
+    from: Option<f64>,
+    /// End of the time window (τ; default: the last frame).
+    #[arg(long)]
+    to: Option<f64>,
+    /// Keep the first and last bins (the paper leaves them out: they hold wall).
+    #[arg(long)]
+    keep_edge_bins: bool,
+    /// Frame of the kinetic part of the stress.
+    #[arg(long, value_enum, default_value = "relative")]
+    kinetic: Kinetic,
+    /// Blocks of frames for the standard errors.
+    #[arg(long, default_value_t = 10)]
+    blocks: usize,
+}
+
+impl BinArgs {
+    fn spec(&self) -> BinSpec {
+        BinSpec {
+            axis: self.axis as usize,
+            width: self.width,
+            offset: self.offset,
+            from: self.from,
+            to: self.to,
+            skip_edges: !self.keep_edge_bins,
+            kinetic: match self.kinetic {
+                Kinetic::Lab => KineticFrame::Laboratory,
+                Kinetic::Relative => KineticFrame::Relative,
+            },
+            blocks: self.blocks,
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct ChannelArgs {
+    /// Paper Eq. 10: the layer edge is where v = v_s + FACTOR·(v_c − v_s).
+    #[arg(long, default_value_t = 0.95)]
+    factor: f64,
+    /// Bins within this fraction of (v_centre − v_s) of the centre's velocity are plug.
+    #[arg(long, default_value_t = 0.05)]
+    plug_tolerance: f64,
+    /// The plug must span at least this fraction of the channel.
+    #[arg(long, default_value_t = 0.25)]
+    min_plug_fraction: f64,
+}
+
+impl ChannelArgs {
+    fn spec(&self) -> ChannelSpec {
+        ChannelSpec {
+            factor: self.factor,
+            plug_tolerance: self.plug_tolerance,
+            min_plug_fraction: self.min_plug_fraction,
+        }
+    }
+}
+
+/// What bins.json says about its table.
+#[derive(Serialize)]
+struct BinsSummary<'a> {
+    run: &'a str,
+    spec: &'a BinSpec,
+    /// "laboratory" or "relative": how the kinetic part of `tau_*` was taken.
+    kinetic: KineticFrame,
+    window: (f64, f64),
+    frames: usize,
+    bins: usize,
+    species: &'a [String],
+    classes: &'a [String],
+    seconds: f64,
+}
+
+fn write_profile(dir: &Path, profile: &Profile, seconds: f64) -> Result<()> {
+    let mut df = table::profile_frame(profile)?;
+    table::write(dir, "bins", &mut df)?;
+    table::write_json(
+        &dir.join("bins.json"),
+        &BinsSummary {
+            run: &profile.run,
+            spec: &profile.spec,
+            kinetic: profile.spec.kinetic,
+            window: profile.window,
+            frames: profile.frames,
+            bins: profile.bins.len(),
+            species: &profile.species,
+            classes: &profile.classes,
+            seconds,
+        },
+    )?;
+    Ok(())
+}
+
+fn analyze_channel(run: &Run, bins: &BinSpec, spec: &ChannelSpec, out: &Path) -> Result<Channel> {
+    let start = Instant::now();
+    let (channel, full) = Channel::analyze(run, bins, spec)?;
+    let mut kept = full.clone();
+    kept.spec.skip_edges = bins.skip_edges;
+    if bins.skip_edges && kept.bins.len() > 2 {
+        kept.bins.pop();
+        kept.bins.remove(0);
+    }
+    write_profile(out, &kept, start.elapsed().as_secs_f64())?;
+    table::write(out, "momentum", &mut table::momentum_frame(&channel)?)?;
+    table::write_json(&out.join("channel.json"), &channel)?;
+    Ok(channel)
+}
+
+fn report(c: &Channel) {
+    let plug = match (&c.plug, &c.no_plug) {
+        (Some(p), _) => format!(
+            "v_c = {:.4} ± {:.4} over {:.0} % of the channel",
+            p.velocity,
+            p.velocity_err,
+            100.0 * p.fraction
+        ),
+        (None, Some(why)) => why.clone(),
+        (None, None) => "no plug".into(),
+    };
+    eprintln!("  v_s = {:.4}; {plug}", c.slip);
+    if let Some(l) = &c.layer {
+        eprintln!(
+            "  shear layer b = {:.2} r_c ({:.2} σ_c) at factor {}; yield point τ_xx {:.3}, τ_xy {:.3}, τ_yy {:.3}",
+            l.thickness,
+            l.thickness_over_sigma,
+            c.spec.factor,
+            l.yield_tau_xx,
+            l.yield_tau_xy,
+            l.yield_tau_yy
+        );
+    }
+    let thermo = c
+        .wall_stress
+        .thermo
+        .map_or(String::new(), |t| format!(", wall counters {t:.4}"));
+    eprintln!(
+        "  wall shear stress: profile {:.4}, force balance {:.4}{thermo}; momentum balance residual {:.2} % (noise {:.2} %)",
+        c.wall_stress.profile,
+        c.wall_stress.force_balance,
+        100.0 * c.momentum.residual,
+        100.0 * c.momentum.noise
+    );
+}
+
+pub fn run(stage: Stage) -> Result<()> {
+    match stage {
+        Stage::Bins { run, bins, out } => {
+            let start = Instant::now();
+            let r = Run::open(&run)?;
+            let profile = Profile::compute(&r, &bins.spec())?;
+            let out = out.unwrap_or_else(|| run.join("analysis"));
+            write_profile(&out, &profile, start.elapsed().as_secs_f64())?;
+            eprintln!(
+                "binned {} frames of {} ({} bins of {} r_c, τ ∈ [{}, {}]) in {:.2} s: wrote {}",
+                profile.frames,
+                run.display(),
+                profile.bins.len(),
+                bins.width,
+                profile.window.0,
+                profile.window.1,
+                start.elapsed().as_secs_f64(),
+                out.join("bins.parquet").display()
+            );
+            Ok(())
+        }
+        Stage::Channel {
+            run,
+            bins,
+            channel,
+            out,
+        } => {
+            let start = Instant::now();
+            let r = Run::open(&run)?;
+            let out = out.unwrap_or_else(|| run.join("analysis"));
+            let c = analyze_channel(&r, &bins.spec(), &channel.spec(), &out)?;
+            eprintln!(
+                "{} ({} frames, {:.2} s):",
+                run.display(),
+                c.frames,
+                start.elapsed().as_secs_f64()
+            );
+            report(&c);
+            eprintln!("wrote {}", out.join("channel.json").display());
+            Ok(())
+        }
+        Stage::Sweep {
+            runs,
+            bins,
+            channel,
+            out,
+        } => {
+            let start = Instant::now();
+            let mut channels = Vec::with_capacity(runs.len());
+            // A run that cannot be analysed does not stop the others: it is listed in sweep.json and the
+            // command fails at the end, after everything else is written.
+            let mut failed: Vec<(String, String)> = Vec::new();
+            for (i, dir) in runs.iter().enumerate() {
+                let t = Instant::now();
+                let name = dir
+                    .file_name()
+                    .map_or_else(|| format!("run{i}"), |n| n.to_string_lossy().into_owned());
+                let outcome = Run::open(dir).map_err(anyhow::Error::from).and_then(|r| {
+                    analyze_channel(
+                        &r,
+                        &bins.spec(),
+                        &channel.spec(),
+                        &out.join("runs").join(&name),
+                    )
+                });
+                match outcome {
+                    Ok(c) => {
+                        eprintln!(
+                            "[{}/{}] {} ({:.1} s)",
+                            i + 1,
+                            runs.len(),
+                            dir.display(),
+                            t.elapsed().as_secs_f64()
+                        );
+                        report(&c);
+                        channels.push(c);
+                    }
+                    Err(e) => {
+                        eprintln!("[{}/{}] {}: error: {e:#}", i + 1, runs.len(), dir.display());
+                        failed.push((dir.display().to_string(), format!("{e:#}")));
+                    }
+                }
+            }
+            let sweep = Sweep::new(&channels);
+            table::write(&out, "runs", &mut table::runs_frame(&channels)?)?;
+            table::write(&out, "topology", &mut table::topology_frame(&sweep)?)?;
+            #[derive(Serialize)]
+            struct Failed<'a> {
+                run: &'a str,
+                error: &'a str,
+            }
+            #[derive(Serialize)]
+            struct SweepFile<'a> {
+                #[serde(flatten)]
+                sweep: &'a Sweep,
+                failed: Vec<Failed<'a>>,
+            }
+            let file = SweepFile {
+                sweep: &sweep,
+                failed: failed
+                    .iter()
+                    .map(|(run, error)| Failed { run, error })
+                    .collect(),
+            };
+            table::write_json(&out.join("sweep.json"), &file)?;
+            for g in &sweep.groups {
+                let fits = [
+                    &g.power_law.error(),
+                    &g.plug_stress.error(),
+                    &g.wall_law.error(),
+                    &g.wall_line.error(),
+                ];
+                for error in fits
+                    .into_iter()
+                    .chain([&g.yield_surface.tau_xx.error()])
+                    .flatten()
+                {
+                    eprintln!("warning: no fit: {error}");
+                }
+            }
+            eprintln!(
+                "analysed {} of {} runs in {:.1} s: wrote {}",
+                channels.len(),
+                runs.len(),
+                start.elapsed().as_secs_f64(),
+                out.join("sweep.json").display()
+            );
+            anyhow::ensure!(
+                failed.is_empty(),
+                "{} of {} runs could not be analysed (listed in {} under `failed`)",
+                failed.len(),
+                runs.len(),
+                out.join("sweep.json").display()
+            );
+            Ok(())
+        }
+    }
+}

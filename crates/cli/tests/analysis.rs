@@ -1,0 +1,132 @@
+//! The analysis stage on a real channel run: the momentum balance of the recorded stress (issue 6).
+//!
+//! Quantity: τ_xy(y) of the re-binned frames against the integral of the body force density across the channel,
+//! rms residual over the bins beyond the walls' reach relative to the rms of the prediction. Reference: the
+//! exact steady-state momentum balance dτ_xy/dy = −F·n(y). Tolerance: 2 % (the issue's). Why it can pass: the
+//! statistical error of the bin stresses, 2 000 frames 40 steps apart over 800 τ, is 1.3 % of the signal by block
+//! averages (the bin's τ_xy scatters by 0.48 kT/r_c³ per frame and frames are uncorrelated, so the frame count
+//! sets it), and the residual of a balance that holds is that noise: measured 1.29 % here. A run of half the
+//! length with frames every 20 steps gave 1.90 % at a block noise of 1.07 %: over 400 τ the blocks of 40 τ
+//! underrate the slow hydrodynamic fluctuations (the channel's slowest shear mode lives 35 τ), hence 800 τ. Setting: the validation channel
+//! (10 × 12 × 12, walls at y = 1 and 11) driven hard (F_D = 0.12, centre velocity 2.6) for signal, after 200 τ,
+//! six viscous times H²/(π²ν), to reach the steady state.
+
+use std::path::Path;
+use std::process::Command;
+
+fn plugflow(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_plugflow"))
+        .args(args)
+        .output()
+        .expect("run plugflow");
+    assert!(
+        out.status.success(),
+        "plugflow {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
+    let root = std::env::temp_dir().join(format!("plugflow-momentum-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../pipelines/scenes/channel-validation.toml"
+    );
+    let force = "body_force.force=[0.12, 0.0, 0.0]";
+    let (warm, run, analysis) = (root.join("warm"), root.join("run"), root.join("analysis"));
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    plugflow(&[
+        "simulate",
+        scene,
+        "--out",
+        &s(&warm),
+        "--steps",
+        "20000",
+        "--quiet",
+        "--set",
+        force,
+        "--set",
+        "output.frame_interval=1000000000",
+        "--set",
+        "output.checkpoint_interval=1000000000",
+    ]);
+    plugflow(&[
+        "simulate",
+        scene,
+        "--out",
+        &s(&run),
+        "--initial",
+        &s(&warm.join("checkpoint.bin")),
+        "--steps",
+        "80000",
+        "--quiet",
+        "--set",
+        force,
+        "--set",
+        "output.frame_interval=40",
+        "--set",
+        "output.checkpoint_interval=1000000000",
+        "--set",
+        "output.equilibration_fraction=0.0",
+    ]);
+    plugflow(&[
+        "analyze",
+        "channel",
+        &s(&run),
+        "--width",
+        "1.0",
+        "--from",
+        "0",
+        "--out",
+        &s(&analysis),
+    ]);
+    let text = std::fs::read_to_string(analysis.join("channel.json")).unwrap();
+    let c: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let residual = c["momentum"]["residual"].as_f64().unwrap();
+    let noise = c["momentum"]["noise"].as_f64().unwrap();
+    let used = c["momentum"]["y"].as_array().unwrap().len();
+    eprintln!(
+        "momentum balance over {used} bins: residual {:.2} %, noise {:.2} %",
+        100.0 * residual,
+        100.0 * noise
+    );
+    assert_eq!(
+        used, 8,
+        "bins of width 1 from y = 2 to 10 lie beyond the walls' reach"
+    );
+    assert!(
+        noise < 0.02,
+        "the run is too noisy ({:.2} %) to test a 2 % balance",
+        100.0 * noise
+    );
+    assert!(
+        residual < 0.02,
+        "momentum balance residual {:.2} % (noise {:.2} %)",
+        100.0 * residual,
+        100.0 * noise
+    );
+    eprintln!(
+        "wall shear stress: force balance {}, line through the interior bins {}, wall counters {}",
+        c["wall_stress"]["force_balance"], c["wall_stress"]["profile"], c["wall_stress"]["thermo"]
+    );
+    // The tables are for sharing: pyarrow and DuckDB read them, and they agree with their CSV twins.
+    let python = std::env::var("PLUGFLOW_PYTHON").unwrap_or_else(|_| {
+        panic!("set PLUGFLOW_PYTHON to a Python with pyarrow and duckdb installed (`make test` does: .venv/bin/python)")
+    });
+    let clients = Command::new(&python)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/clients/read_analysis.py"
+        ))
+        .arg(&analysis)
+        .output()
+        .expect("run python");
+    assert!(
+        clients.status.success(),
+        "the clients could not read the tables:\n{}",
+        String::from_utf8_lossy(&clients.stderr)
+    );
+    std::fs::remove_dir_all(&root).unwrap();
+}
