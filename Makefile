@@ -25,7 +25,7 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
 	@touch $@
 
-test: $(PYENV)/bin/python ## unit, integration and physics-validation tests (release; ~9 min on 2 cores, build included)
+test: $(PYENV)/bin/python ## unit, integration and physics-validation tests (release; ~31 min on 2 cores, build included)
 	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
 
 validate: ## the physics validation alone, with its numbers printed
