@@ -227,9 +227,7 @@ impl Channel {
         // The straight line through the bins beyond the walls' reach (nearer ones miss part of their stress).
         let (yi, ti): (Vec<f64>, Vec<f64>) = kept
             .iter()
-            .filter(|b| {
-                b.lo >= y_lower + run.wall_reach - 1e-9 && b.hi <= y_upper - run.wall_reach + 1e-9
-            })
+            .filter(|b| beyond_reach(b, run, (y_lower, y_upper)))
             .map(|b| (b.centre, b.total[3].mean))
             .unzip();
         let line = fit::polynomial("τ_xy(y) across the channel", &yi, &ti, 1)?;
@@ -457,10 +455,9 @@ fn momentum_balance(
     (y_lower, y_upper): (f64, f64),
 ) -> MomentumBalance {
     // Only bins out of the walls' reach: nearer ones miss the wall half of the fluid–wall virials.
-    let reach = run.wall_reach;
     let kept: Vec<Bin> = kept
         .iter()
-        .filter(|b| b.lo >= y_lower + reach - 1e-9 && b.hi <= y_upper - reach + 1e-9)
+        .filter(|b| beyond_reach(b, run, (y_lower, y_upper)))
         .cloned()
         .collect();
     let kept = &kept[..];
@@ -557,4 +554,10 @@ fn thermo_wall_stress(run: &Run, (t0, t1): (f64, f64)) -> Result<Option<f64>> {
     let [lx, _, lz] = run.lengths;
     // The flow drags the walls along +x: both walls receive momentum along the flow.
     Ok(Some(0.5 * (lower + upper) / (lx * lz)))
+}
+
+/// Whether a bin lies wholly beyond the walls' reach ([`Run::wall_reach`]): its stress then holds no fluid–wall
+/// virial, whose wall half the frames cannot carry.
+fn beyond_reach(b: &Bin, run: &Run, (y_lower, y_upper): (f64, f64)) -> bool {
+    b.lo >= y_lower + run.wall_reach - 1e-9 && b.hi <= y_upper - run.wall_reach + 1e-9
 }
