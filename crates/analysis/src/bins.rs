@@ -364,7 +364,6 @@ impl Profile {
             )?),
             None => None,
         };
-        let times = first_last_time(run, &frame_steps)?;
 
         let [lx, ly, lz] = run.lengths;
         let area = lx * ly * lz / length;
@@ -451,40 +450,37 @@ impl Profile {
             });
         }
         set_shear_rates(&mut bins);
-        if spec.skip_edges {
-            if bins.len() < 3 {
-                return Err(AnalysisError::Invalid(format!(
-                    "{} bins of width {w}: none is left once the first and last are skipped",
-                    bins.len()
-                )));
-            }
-            bins.pop();
-            bins.remove(0);
-        }
-        Ok(Self {
-            spec: spec.clone(),
+        let mut profile = Self {
+            spec: BinSpec {
+                skip_edges: false,
+                ..spec.clone()
+            },
             run: run.dir.display().to_string(),
-            window: times,
+            window: first_last_time(run, &frame_steps),
             frames,
             species: run.species.iter().map(|s| s.name.clone()).collect(),
             classes: run.classes.clone(),
             bins,
-        })
+        };
+        if spec.skip_edges {
+            profile.skip_edges()?;
+        }
+        Ok(profile)
     }
 
-    /// Centres of the bins.
-    pub fn centres(&self) -> Vec<f64> {
-        self.bins.iter().map(|b| b.centre).collect()
-    }
-
-    /// Mass-weighted mean v_x per bin.
-    pub fn vx(&self) -> Vec<f64> {
-        self.bins.iter().map(|b| b.velocity[0].mean).collect()
-    }
-
-    /// The total stress component `c` ([`COMPONENTS`] index) per bin.
-    pub fn tau(&self, c: usize) -> Vec<f64> {
-        self.bins.iter().map(|b| b.total[c].mean).collect()
+    /// Leaves out the first and last bins (in a channel they hold wall), as the paper does; the spec then says so.
+    pub fn skip_edges(&mut self) -> Result<()> {
+        if self.bins.len() < 3 {
+            return Err(AnalysisError::Invalid(format!(
+                "{} bins of width {}: none is left once the first and last are skipped",
+                self.bins.len(),
+                self.spec.width
+            )));
+        }
+        self.bins.pop();
+        self.bins.remove(0);
+        self.spec.skip_edges = true;
+        Ok(())
     }
 }
 
@@ -519,9 +515,10 @@ fn window(run: &Run, spec: &BinSpec) -> Result<(f64, f64)> {
     Ok((from, to))
 }
 
-fn first_last_time(run: &Run, steps: &[u64]) -> Result<(f64, f64)> {
+/// Times of the first and last frame binned (τ).
+fn first_last_time(run: &Run, steps: &[u64]) -> (f64, f64) {
     let t = |s: u64| s as f64 * run.dt;
-    Ok((t(steps[0]), t(steps[steps.len() - 1])))
+    (t(steps[0]), t(steps[steps.len() - 1]))
 }
 
 /// Colloid volume per (frame, bin): for every colloid the exact volume of its sphere inside each slab, so that

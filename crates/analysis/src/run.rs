@@ -247,12 +247,8 @@ fn scan(dataset: &Path) -> Result<LazyFrame> {
         .iter()
         .map(|p| PlRefPath::new(p.to_string_lossy().as_ref()))
         .collect();
-    LazyFrame::scan_parquet_files(paths.into_iter().collect(), ScanArgsParquet::default()).map_err(
-        |error| AnalysisError::Polars {
-            path: dataset.to_path_buf(),
-            error,
-        },
-    )
+    LazyFrame::scan_parquet_files(paths.into_iter().collect(), ScanArgsParquet::default())
+        .map_err(polars_error(dataset))
 }
 
 /// The closed parts of a Parquet dataset directory, in order.
@@ -280,10 +276,7 @@ pub fn parts(dataset: &Path) -> Result<Vec<PathBuf>> {
 fn recorded_classes(dir: &Path) -> Result<Vec<String>> {
     let dataset = dir.join("particles.parquet");
     let mut lf = scan(&dataset)?;
-    let schema = lf.collect_schema().map_err(|error| AnalysisError::Polars {
-        path: dataset.clone(),
-        error,
-    })?;
+    let schema = lf.collect_schema().map_err(polars_error(&dataset))?;
     let mut classes: Vec<String> = Vec::new();
     for name in schema.iter_names() {
         let Some(rest) = name.strip_prefix("s_") else {

@@ -171,11 +171,9 @@ fn write_profile(dir: &Path, profile: &Profile, seconds: f64) -> Result<()> {
 fn analyze_channel(run: &Run, bins: &BinSpec, spec: &ChannelSpec, out: &Path) -> Result<Channel> {
     let start = Instant::now();
     let (channel, full) = Channel::analyze(run, bins, spec)?;
-    let mut kept = full.clone();
-    kept.spec.skip_edges = bins.skip_edges;
-    if bins.skip_edges && kept.bins.len() > 2 {
-        kept.bins.pop();
-        kept.bins.remove(0);
+    let mut kept = full;
+    if bins.skip_edges {
+        kept.skip_edges()?;
     }
     write_profile(out, &kept, start.elapsed().as_secs_f64())?;
     table::write(out, "momentum", &mut table::momentum_frame(&channel)?)?;
