@@ -6,7 +6,7 @@ RUNS := data/runs
 SCENES := pipelines/scenes
 SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
-.PHONY: help build test validate figures bench sample-run clean
+.PHONY: help build test validate figures bench sample-run clean walls
 .DEFAULT_GOAL := help
 
 help: ## list the targets
@@ -25,29 +25,60 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
 	@touch $@
 
-test: $(PYENV)/bin/python ## unit, integration and physics-validation tests (release; ~31 min on 2 cores, build included)
+test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, then the pipeline's wiring and its report in headless Chromium (release; ~33 min on 2 cores, build included)
 	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
+	bash tests/pipeline/check.sh
 
 validate: ## the physics validation alone, with its numbers printed
 	$(CARGO) test --release --locked -p plugflow-validation -- --nocapture --test-threads 1
 
-# The main job. At this stage of the project (issues 2 and 3) the pipeline is one run of the standard fluid and a
-# picture of each wall topology; the analysis and the paper's figures come with later issues. Each output depends
-# on its scene and the binary.
-FIGURES := reports/figures
+# The main job: a pipeline (docs/pipelines.md). `plugflow pipeline plan` expands pipelines/$(PIPELINE).toml into
+# one scene per run and a fragment of make rules ($(PIPELINE_DATA)/pipeline.mk: run ← scene + binary, analysis
+# ← run + settings + binary, figure ← tables, report ← figures), which the inner make includes; every file is
+# rewritten only when its content changes, so an analysis setting reruns no simulation. Independent runs go in
+# parallel (JOBS, default the number of cores; each run uses the pipeline's `threads`).
+PIPELINE ?= quick
+PIPELINE_FILE ?= pipelines/$(PIPELINE).toml
+PIPELINE_DATA ?= data/pipelines/$(PIPELINE)
+PIPELINE_REPORTS ?= reports/$(PIPELINE)
+JOBS ?= $(shell nproc)
+PLAN_MK := $(PIPELINE_DATA)/pipeline.mk
+export PIPELINE PIPELINE_FILE PIPELINE_DATA PIPELINE_REPORTS
+
+figures: $(BIN) ## run the pipeline (PIPELINE=quick by default; PIPELINE=paper, PIPELINE=validation) and write its report
+	@start=$$(date +%s); $(MAKE) --no-print-directory -j$(JOBS) pipeline && \
+	  echo "plugflow: pipeline $(PIPELINE) done in $$(( $$(date +%s) - start )) s (build excluded): $(PIPELINE_REPORTS)/report.md, $(PIPELINE_REPORTS)/index.html"
+
+# A run depends on the engine that made it, an analysis on the analysis code: each stamp holds a hash of those
+# sources and is rewritten only when they change (at parse time, so `make -n` sees it too), so a change to the
+# report or the command line redraws figures and reruns no simulation. Figures and the page depend on the binary.
+STAMPS ?= data/stamps
+ENGINE_STAMP := $(STAMPS)/engine
+ANALYSIS_STAMP := $(STAMPS)/analysis
+ENGINE_SOURCES = $(shell find crates/core crates/forces crates/sim crates/record -name '*.rs' -o -name Cargo.toml | sort) \
+  crates/cli/src/session.rs crates/cli/src/rundir.rs Cargo.lock
+ANALYSIS_SOURCES = $(shell find crates/analysis -name '*.rs' -o -name Cargo.toml | sort) crates/cli/src/analyze.rs Cargo.lock
+stamp = $(shell mkdir -p $(dir $(1)); h=$$(cat $(2) | sha256sum | cut -c1-16); [ "$$(cat $(1) 2>/dev/null)" = "$$h" ] || echo $$h > $(1))
+
+# The rules of the pipeline exist only once it is planned; only the inner make (goal `pipeline`) reads them.
+ifneq ($(filter pipeline,$(MAKECMDGOALS)),)
+$(call stamp,$(ENGINE_STAMP),$(ENGINE_SOURCES))
+$(call stamp,$(ANALYSIS_STAMP),$(ANALYSIS_SOURCES))
+include $(PLAN_MK)
+endif
+
+$(PLAN_MK): $(PIPELINE_FILE) $(BIN)
+	$(BIN) pipeline plan $(PIPELINE_FILE) --name $(PIPELINE) --data $(PIPELINE_DATA) --reports $(PIPELINE_REPORTS)
+
+.PHONY: pipeline
+pipeline: $(PLAN_MK) $(PIPELINE_REPORT)
+
 WALLS := planar sinusoid sawtooth square
-$(RUNS)/fluid/summary.json: $(SCENES)/fluid.toml $(BIN)
-	$(BIN) simulate $< --out $(@D) --steps 2000
-
-$(FIGURES)/walls-planar.png: $(SCENES)/channel-fluid.toml $(BIN)
+reports/walls/walls-planar.png: $(SCENES)/channel-fluid.toml $(BIN)
 	$(BIN) draw-walls $< --out $(basename $@)
-$(FIGURES)/walls-%.png: $(SCENES)/channel-%.toml $(BIN)
+reports/walls/walls-%.png: $(SCENES)/channel-%.toml $(BIN)
 	$(BIN) draw-walls $< --out $(basename $@)
-
-figures: $(RUNS)/fluid/summary.json $(WALLS:%=$(FIGURES)/walls-%.png) ## run the default pipeline and draw its figures
-	@echo "plugflow: the analysis and the paper's figures are later issues; so far, the summary of $(RUNS)/fluid:"
-	@cat $<; echo
-	@echo "and the wall topologies: $(WALLS:%=$(FIGURES)/walls-%.png) (and .svg)"
+walls: $(WALLS:%=reports/walls/walls-%.png) ## draw a slice through each wall topology (reports/walls/)
 
 bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMPS), recording and colloid cost; analysis speed
 	pipelines/bench/fluid-vs-lammps.sh
@@ -67,4 +98,4 @@ sample-run: $(BIN) ## regenerate data/sample-run, the recorded run shipped for t
 
 clean: ## remove build outputs and generated runs
 	$(CARGO) clean
-	rm -rf $(RUNS) reports/bench $(FIGURES) $(PYENV)
+	rm -rf $(RUNS) data/pipelines data/stamps reports/bench reports/walls reports/quick reports/paper reports/validation $(PYENV)

@@ -6,21 +6,24 @@
 //! quantities of the upper half are mirrored (τ_xy changes sign) and averaged with the lower half. Stresses follow
 //! the LAMMPS sign (negative for compression), so τ_xy > 0 in the lower half of a flow along +x.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::bins::{Bin, BinSpec, Profile};
 use crate::run::Run;
 use crate::{AnalysisError, Result, fit};
 
 /// The criteria of the per-run analysis.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChannelSpec {
     /// Paper Eq. 10: the layer edge is where v = v_s + factor·(v_c − v_s).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub factor: f64,
     /// A bin belongs to the plug while |v − v_centre| ≤ plug_tolerance·(v_centre − v_s).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub plug_tolerance: f64,
     /// The flat core must span at least this fraction of the channel to count as a plug. A Newtonian parabola's
     /// core within 5 % of its maximum spans √0.05 = 22 % of the channel: 0.25 tells the two apart.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub min_plug_fraction: f64,
 }
 
@@ -35,59 +38,81 @@ impl Default for ChannelSpec {
 }
 
 /// The plug: the flat core of the profile.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plug {
     /// v_c: the mean v_x of the inner half of the plug (r_c/τ).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub velocity: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub velocity_err: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub lo: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub hi: f64,
     /// Of the channel height L_y − 2·t_w.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub fraction: f64,
     /// Mean τ_xx over the plug bins, and the largest |τ_xx| among them (paper Fig. 10).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_xx_mean: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_xx_max_abs: f64,
 }
 
 /// One wall's shear layer (paper Eq. 10).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Edge {
     /// Where v reaches v_s + factor·(v_c − v_s) (r_c), interpolated linearly between bin centres.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub y: f64,
     /// b: distance of the edge from the wall (r_c).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub thickness: f64,
     /// Stresses interpolated at the edge (τ_xy mirrored for the upper wall).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_xx: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_xy: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_yy: f64,
 }
 
 /// Both shear layers.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Layer {
     pub lower: Edge,
     pub upper: Edge,
     /// Mean thickness b (r_c) and b/σ_c with σ_c the colloid radius (the paper's unit; NaN without colloids).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub thickness: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub thickness_over_sigma: f64,
     /// Mean |dv/dy| over the layer bins (1/τ).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub shear_rate: f64,
     /// The yield point: the mean of the two edges' stresses.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub yield_tau_xx: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub yield_tau_xy: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub yield_tau_yy: f64,
     /// Largest Eq. 9 fluctuation of τ_xy among the layer bins ((kT/r_c³)²) and its square root over the
     /// force-balance wall stress (paper Fig. 6).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub fluctuation_max: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub fluctuation_ratio: f64,
 }
 
 /// Wall shear stress three ways (kT/r_c³).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WallStress {
     /// The linear fit of τ_xy(y) over the kept bins beyond the walls' reach, at the wall positions.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub profile: f64,
     /// Exact in a steady state: the total body force over the two walls' area, Σ F·N / (2 L_x L_z).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub force_balance: f64,
     /// From the wall counters of the thermo series: (pair force + d impulse/dt) / (L_x L_z) over the window.
     pub thermo: Option<f64>,
@@ -95,44 +120,60 @@ pub struct WallStress {
 
 /// τ_xy(y) against the integral of the body force density, −∫₀^y f dy' + C (C fitted), over the kept bins
 /// beyond the walls' reach ([`Run::wall_reach`]).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MomentumBalance {
     /// rms(τ_xy − predicted) / rms(predicted) over the kept bins.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub residual: f64,
     /// The same ratio for the statistical errors of τ_xy alone: what the residual is if noise is all it is.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub noise: f64,
     /// Where the predicted τ_xy crosses zero (r_c): the channel's mid-plane if the flow is symmetric.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub zero: f64,
+    #[serde(deserialize_with = "crate::nans_if_null")]
     pub y: Vec<f64>,
+    #[serde(deserialize_with = "crate::nans_if_null")]
     pub measured: Vec<f64>,
+    #[serde(deserialize_with = "crate::nans_if_null")]
     pub measured_err: Vec<f64>,
+    #[serde(deserialize_with = "crate::nans_if_null")]
     pub predicted: Vec<f64>,
 }
 
 /// Everything per run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Channel {
     pub run: String,
     pub title: String,
     pub topology: String,
     pub wavelength: Option<f64>,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub amplitude: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub f_d: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub phi_box: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub phi_free: f64,
     pub spec: ChannelSpec,
     pub window: (f64, f64),
     pub frames: usize,
     /// v_s at each wall (the first kept bin; the paper's second) and their mean.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub slip_lower: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub slip_upper: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub slip: f64,
     pub plug: Option<Plug>,
     /// Why there is no plug (or no layer), when there is none.
     pub no_plug: Option<String>,
     pub layer: Option<Layer>,
     /// Mean and largest |τ_yy| across the kept bins (paper Table II).
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_yy_mean: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_yy_max_abs: f64,
     pub wall_stress: WallStress,
     pub momentum: MomentumBalance,
@@ -388,7 +429,15 @@ fn find_plug(
             )),
         );
     }
-    let flat = |i: usize| (v[i] - v_centre).abs() <= spec.plug_tolerance * rise;
+    // A bin is flat within the tolerance, or when it cannot be told from the centre at all (within twice the
+    // two bins' combined standard error): where the slip carries almost all the flow, v_centre − v_s is small
+    // and its 5 % would be below the noise, and a plug spanning the channel would be missed.
+    let err = |i: usize| kept[i].velocity[0].err;
+    let flat = |i: usize| {
+        let noise = 2.0 * (err(i).powi(2) + err(c).powi(2)).sqrt();
+        let d = (v[i] - v_centre).abs();
+        d <= spec.plug_tolerance * rise || (noise.is_finite() && d <= noise)
+    };
     let (mut lo, mut hi) = (c, c);
     while lo > 0 && flat(lo - 1) {
         lo -= 1;
@@ -411,7 +460,7 @@ fn find_plug(
         return (
             None,
             Some(format!(
-                "no plug detected: the flat core (|v − v_centre| ≤ {} (v_centre − v_s)) {why}",
+                "no plug detected: the flat core (|v − v_centre| ≤ {} (v_centre − v_s), or within 2σ) {why}",
                 spec.plug_tolerance
             )),
         );

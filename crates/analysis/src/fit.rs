@@ -2,16 +2,18 @@
 //! system.
 
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::{AnalysisError, Result};
 
 /// y = c0 + c1·x + c2·x² + … fitted by least squares.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Polynomial {
     /// c0, c1, … (ascending powers).
+    #[serde(deserialize_with = "crate::nans_if_null")]
     pub coefficients: Vec<f64>,
     /// Coefficient of determination, 1 − SS_res/SS_tot.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub r2: f64,
     pub points: usize,
 }
@@ -26,12 +28,16 @@ impl Polynomial {
 }
 
 /// y = k·x^n, fitted as a straight line in log–log (R² of that line).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PowerLaw {
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub k: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub n: f64,
     /// Standard error of the exponent.
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub n_err: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub r2: f64,
     pub points: usize,
 }

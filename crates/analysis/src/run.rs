@@ -299,7 +299,7 @@ pub(crate) fn input(path: &Path, message: impl std::fmt::Display) -> AnalysisErr
     }
 }
 
-pub(crate) fn polars_error(path: &Path) -> impl FnOnce(PolarsError) -> AnalysisError + '_ {
+pub(crate) fn polars_error(path: &Path) -> impl Fn(PolarsError) -> AnalysisError + '_ {
     move |error| AnalysisError::Polars {
         path: path.to_path_buf(),
         error,

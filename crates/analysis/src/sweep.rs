@@ -13,13 +13,13 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::channel::Channel;
 use crate::fit::{self, Polynomial, PowerLaw};
 
 /// A fit or the reason it could not be made.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Outcome<T> {
     Fit(T),
@@ -48,16 +48,18 @@ impl<T> From<crate::Result<T>> for Outcome<T> {
 }
 
 /// τ_xx = c0 + c1·τ_xy + c2·τ_xy² and τ_yy at the yield plane.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct YieldSurface {
     pub tau_xx: Outcome<Polynomial>,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_yy_mean: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_yy_std: f64,
     pub points: usize,
 }
 
 /// One group of runs and its laws.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Group {
     pub phi: String,
     pub walls: String,
@@ -70,17 +72,19 @@ pub struct Group {
 }
 
 /// One cell of the topology table.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TopologyRow {
     pub phi: String,
     pub walls: String,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub f_d: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_yy_mean: f64,
     pub plug_velocity: Option<f64>,
     pub run: String,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sweep {
     pub groups: Vec<Group>,
     pub topology: Vec<TopologyRow>,

@@ -1,10 +1,12 @@
 //! The stages' tables as polars data frames, written as Parquet and CSV side by side, and JSON summaries.
 //! Columns and units are documented in docs/analysis.md.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use polars::prelude::*;
 use serde::Serialize;
+use serde::de::DeserializeOwned;
 
 use crate::bins::{Profile, Stat};
 use crate::channel::Channel;
@@ -238,4 +240,40 @@ pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     };
     std::fs::write(&tmp, text).map_err(io)?;
     std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Reads a JSON summary a stage wrote (`channel.json`, `sweep.json`) back into its type.
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|error| AnalysisError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    serde_json::from_str(&text).map_err(|e| AnalysisError::Input {
+        path: path.to_path_buf(),
+        message: format!("not a summary this version of plugflow writes: {e}"),
+    })
+}
+
+/// The numeric columns of a stage's Parquet table (`bins.parquet`, `momentum.parquet`) as f64, by name; null
+/// values read as NaN. For the report stages, which draw from the tables and must not know polars.
+pub fn read_columns(path: &Path) -> Result<BTreeMap<String, Vec<f64>>> {
+    let fail = crate::run::polars_error(path);
+    let file = std::fs::File::open(path).map_err(|error| AnalysisError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let df = ParquetReader::new(file).finish().map_err(&fail)?;
+    let mut columns = BTreeMap::new();
+    for column in df.columns() {
+        if !column.dtype().is_primitive_numeric() && !column.dtype().is_bool() {
+            continue;
+        }
+        let values = column.cast(&DataType::Float64).map_err(&fail)?;
+        let values = values.f64().map_err(&fail)?;
+        columns.insert(
+            column.name().to_string(),
+            values.iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+        );
+    }
+    Ok(columns)
 }

@@ -35,7 +35,8 @@ pub enum Stage {
         out: Option<PathBuf>,
     },
     /// Laws across runs: power law in the layer, plug stress, wall-stress law, yield surfaces, topology table
-    /// (sweep.json, runs.*, topology.*, and each run's channel.json under OUT/runs/).
+    /// (sweep.json, runs.*, topology.*, and each run's channel.json under OUT/runs/). Each argument is a run
+    /// directory, or the output directory of an earlier `analyze channel` (then its channel.json is used).
     Sweep {
         /// The run directories.
         #[arg(required = true)]
@@ -274,14 +275,21 @@ pub fn run(stage: Stage) -> Result<()> {
                 let name = dir
                     .file_name()
                     .map_or_else(|| format!("run{i}"), |n| n.to_string_lossy().into_owned());
-                let outcome = Run::open(dir).map_err(anyhow::Error::from).and_then(|r| {
-                    analyze_channel(
-                        &r,
-                        &bins.spec(),
-                        &channel.spec(),
-                        &out.join("runs").join(&name),
-                    )
-                });
+                // A directory an earlier `analyze channel` wrote (channel.json, no manifest) is read back, not
+                // recomputed: the pipeline analyses runs one by one, in parallel, and sweeps their results.
+                let analysed = dir.join("channel.json");
+                let outcome = if analysed.is_file() && !dir.join("manifest.json").exists() {
+                    table::read_json::<Channel>(&analysed).map_err(anyhow::Error::from)
+                } else {
+                    Run::open(dir).map_err(anyhow::Error::from).and_then(|r| {
+                        analyze_channel(
+                            &r,
+                            &bins.spec(),
+                            &channel.spec(),
+                            &out.join("runs").join(&name),
+                        )
+                    })
+                };
                 match outcome {
                     Ok(c) => {
                         eprintln!(

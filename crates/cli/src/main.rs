@@ -5,6 +5,10 @@
 //! person, and knows file names of run directories.
 
 mod analyze;
+mod figures;
+mod pipeline;
+mod report_page;
+mod scan;
 mod progress;
 mod rundir;
 mod session;
@@ -89,6 +93,16 @@ enum Command {
         #[command(subcommand)]
         stage: analyze::Stage,
     },
+    /// Pipelines (docs/pipelines.md): expand a pipeline file into scenes, settings and a Makefile fragment.
+    Pipeline {
+        #[command(subcommand)]
+        action: PipelineAction,
+    },
+    /// Report stages of a planned pipeline: one figure, or the page (report.md and index.html).
+    Report {
+        #[command(subcommand)]
+        action: ReportAction,
+    },
     /// Draw the mean velocity of each species across the channel from a run's `profile.csv` to OUT.png and
     /// OUT.svg.
     DrawProfile {
@@ -97,6 +111,41 @@ enum Command {
         /// Output path without extension.
         #[arg(long)]
         out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum PipelineAction {
+    /// Write DATA/scenes/*.toml, DATA/settings/, DATA/plan.json and DATA/pipeline.mk (each only if changed).
+    Plan {
+        /// The pipeline file (pipelines/*.toml).
+        file: PathBuf,
+        /// Name of the pipeline (default: the file's stem).
+        #[arg(long)]
+        name: Option<String>,
+        /// Where runs and analyses go (default data/pipelines/NAME).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Where figures and the report go (default reports/NAME).
+        #[arg(long)]
+        reports: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum ReportAction {
+    /// Draw one figure of the report (ID.png and ID.svg in the plan's report directory).
+    Figure {
+        /// Figure id (fig04-velocity, …; `plugflow report figure list` prints them).
+        id: String,
+        /// The plan (DATA/plan.json).
+        #[arg(long)]
+        plan: PathBuf,
+    },
+    /// Write report.md and index.html from the figures and tables.
+    Page {
+        #[arg(long)]
+        plan: PathBuf,
     },
 }
 
@@ -162,6 +211,42 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Analyze { stage } => analyze::run(stage),
+        Command::Pipeline {
+            action: PipelineAction::Plan { file, name, data, reports },
+        } => {
+            let name = name.unwrap_or_else(|| {
+                file.file_stem().map_or("pipeline".into(), |s| s.to_string_lossy().into_owned())
+            });
+            let data = data.unwrap_or_else(|| Path::new("data/pipelines").join(&name));
+            let reports = reports.unwrap_or_else(|| Path::new("reports").join(&name));
+            let plan = pipeline::plan(&file, &name, &data, &reports)?;
+            eprintln!(
+                "planned {} runs of {} into {} (make rules: {})",
+                plan.runs.len(),
+                file.display(),
+                data.display(),
+                data.join("pipeline.mk").display()
+            );
+            Ok(())
+        }
+        Command::Report {
+            action: ReportAction::Figure { id, plan },
+        } => {
+            if id == "list" {
+                for (id, counterpart, caption) in figures::FIGURES {
+                    println!("{id:26} {counterpart:20} {caption}");
+                }
+                return Ok(());
+            }
+            let plan = pipeline::Plan::load(&plan)?;
+            let chart = figures::draw(&plan, &id).with_context(|| format!("drawing {id}"))?;
+            let written = plugflow_report::save(&chart, &plan.reports.join(&id))?;
+            eprintln!("wrote {} and {}", written[0].display(), written[1].display());
+            Ok(())
+        }
+        Command::Report {
+            action: ReportAction::Page { plan },
+        } => report_page::write(&pipeline::Plan::load(&plan)?),
         Command::DrawProfile { dir, out } => {
             let figure = profile_figure(&dir)?;
             let written = plugflow_report::save(&figure, &out)?;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use plugflow_record::frame::{Frame, walls_batch};
+use plugflow_record::frame::{Frame, StressAverage, walls_batch};
 use plugflow_record::manifest::Manifest;
 use plugflow_record::writer::{Provenance, Recorder, RecorderState};
 use plugflow_sim::profile::SlabProfile;
@@ -26,6 +26,9 @@ struct Extra {
     run: RunState,
     recorder: RecorderState,
     profile: SlabProfile,
+    /// The stress samples of the frame in progress (`output.stress_samples` > 1).
+    #[serde(default)]
+    stress: StressAverage,
 }
 
 /// The observer of one invocation.
@@ -36,6 +39,7 @@ struct Session<'a> {
     progress: Progress,
     recorder: Recorder,
     profile: SlabProfile,
+    stress: StressAverage,
     frozen: Vec<bool>,
     hash: String,
     last: u64,
@@ -75,10 +79,17 @@ impl Session<'_> {
         if is_sample_step(self.scene, 0, step) {
             self.profile.sample(engine.particles());
         }
+        let averaged = out.stress_samples > 1;
+        if averaged && step.is_multiple_of(out.frame_interval / out.stress_samples) {
+            self.stress.sample(engine);
+        }
         if step.is_multiple_of(out.frame_interval) {
-            self.recorder
-                .frame(&Frame::capture(engine, &self.frozen))
-                .map_err(|e| e.to_string())?;
+            let frame = if averaged {
+                Frame::with_stress(engine, &self.frozen, &self.stress.take(engine))
+            } else {
+                Frame::capture(engine, &self.frozen)
+            };
+            self.recorder.frame(&frame).map_err(|e| e.to_string())?;
         }
         // The last step's checkpoint is written after the loop, with the recording finished.
         if step.is_multiple_of(out.checkpoint_interval) && step != self.last {
@@ -95,6 +106,7 @@ impl Session<'_> {
             run: state.clone(),
             recorder: self.recorder.state().clone(),
             profile: self.profile.clone(),
+            stress: self.stress.clone(),
         };
         let path = self.path.join(CHECKPOINT);
         checkpoint::write(
@@ -120,7 +132,7 @@ pub fn execute(
     let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
     let names: Vec<String> = scene.species.iter().map(|s| s.name.clone()).collect();
     let (classes, _) = scene.stress_classes();
-    let (mut engine, mut run_state, recorder_state, profile, mut manifest, dir) = if resume {
+    let (mut engine, mut run_state, recorder_state, profile, stress, mut manifest, dir) = if resume {
         let path = out.join(CHECKPOINT);
         let (header, state): (_, EngineState) = checkpoint::read(&path)?;
         anyhow::ensure!(
@@ -149,6 +161,7 @@ pub fn execute(
             extra.run,
             Some(extra.recorder),
             extra.profile,
+            extra.stress,
             manifest,
             dir,
         )
@@ -190,7 +203,7 @@ pub fn execute(
                 );
             }
         }
-        (engine, RunState::default(), None, profile, manifest, dir)
+        (engine, RunState::default(), None, profile, StressAverage::default(), manifest, dir)
     };
     manifest
         .write(&out.join(MANIFEST))
@@ -221,6 +234,7 @@ pub fn execute(
         progress: Progress::new(scene.steps - first, quiet),
         recorder,
         profile,
+        stress,
         frozen,
         hash,
         last: scene.steps,

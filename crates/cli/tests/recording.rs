@@ -61,6 +61,10 @@ fn failing(args: &[&str]) -> String {
 }
 
 fn simulate(out: &Path, steps: u64) {
+    simulate_with(out, steps, &SETS);
+}
+
+fn simulate_with(out: &Path, steps: u64, sets: &[&str]) {
     let (steps, scene) = (steps.to_string(), scene());
     let mut args = vec![
         "simulate",
@@ -69,7 +73,7 @@ fn simulate(out: &Path, steps: u64) {
         out.to_str().expect("path"),
     ];
     args.extend(["--steps", &steps, "--quiet"]);
-    args.extend(SETS);
+    args.extend(sets);
     plugflow(&args);
 }
 
@@ -114,6 +118,52 @@ fn a_run_extended_with_resume_equals_one_run_of_the_full_length() {
     assert_eq!(a.len(), 20, "one frame every 50 of 1000 steps");
     assert_eq!(a, b, "the recorded frames differ");
     for d in [one, two] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// `output.stress_samples`: a frame's stress is the mean of the samples since the last frame. Reference: the
+/// instantaneous frames of the same trajectory at the sample steps, averaged here (exact up to the f32 of the
+/// records: tolerance 1e-5 of the largest value). And a checkpoint between two frames keeps the samples taken
+/// so far, so the resumed run records the frames of the uninterrupted one bit for bit.
+#[test]
+fn averaged_stress_is_the_mean_of_the_samples_and_survives_a_resume() {
+    let (instant, averaged, resumed) = (scratch("instant"), scratch("averaged"), scratch("avg-resumed"));
+    let every = ["--set", "output.frame_interval=50", "--set", "output.checkpoint_interval=500"];
+    let four = ["--set", "output.frame_interval=200", "--set", "output.stress_samples=4", "--set", "output.checkpoint_interval=500"];
+    simulate_with(&instant, 1000, &every);
+    simulate_with(&averaged, 1000, &four);
+    simulate_with(&resumed, 500, &four);
+    plugflow(&["resume", resumed.to_str().expect("path"), "--steps", "1000", "--quiet"]);
+    let (a, r) = (frames(&averaged), frames(&resumed));
+    assert_eq!(a.len(), 5, "one frame every 200 of 1000 steps");
+    assert_eq!(a, r, "the resumed run's averaged frames differ (checkpoint at step 500, mid-frame)");
+    let i = frames(&instant);
+    assert_eq!(i.len(), 20);
+    let column = |b: &plugflow_record::RecordBatch, name: &str| -> Vec<f64> {
+        let c = b.column_by_name(name).unwrap_or_else(|| panic!("no column {name}"));
+        let c = c
+            .as_any()
+            .downcast_ref::<plugflow_record::Float32Array>()
+            .expect("f32 column");
+        c.values().iter().map(|&v| f64::from(v)).collect()
+    };
+    for name in ["s_xx", "s_xy", "s_yy"] {
+        for (k, frame) in a.iter().enumerate() {
+            // Frame k (step 200(k+1)) averages the instantaneous frames 4k … 4k+3 (steps 50 … 200 of its window).
+            let got = column(frame, name);
+            let mut want = vec![0.0; got.len()];
+            for j in 4 * k..4 * k + 4 {
+                for (w, v) in want.iter_mut().zip(column(&i[j], name)) {
+                    *w += v / 4.0;
+                }
+            }
+            let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = got.iter().zip(&want).map(|(g, w)| (g - w).abs()).fold(0.0, f64::max);
+            assert!(worst <= 1e-5 * scale, "{name}, frame {k}: averaged stress off by {worst:e} (scale {scale:e})");
+        }
+    }
+    for d in [instant, averaged, resumed] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -78,9 +78,14 @@ pub struct Frame {
 impl Frame {
     /// The engine's current step: positions wrapped into the box, stress from this step's pair forces.
     pub fn capture(engine: &Engine, frozen: &[bool]) -> Self {
+        Self::with_stress(engine, frozen, &engine.particle_stress())
+    }
+
+    /// The engine's current step with the given per-class, per-particle stress (storage order; e.g. a time
+    /// average, [`StressAverage`]).
+    pub fn with_stress(engine: &Engine, frozen: &[bool], per_class: &[Vec<[f64; 6]>]) -> Self {
         let p = engine.particles();
         let simbox = engine.simbox();
-        let per_class = engine.particle_stress();
         let order: Vec<usize> = p
             .order_by_id()
             .into_iter()
@@ -95,7 +100,7 @@ impl Frame {
         stress.push(std::array::from_fn(|c| {
             column(&|i| per_class.iter().map(|class| class[i][c]).sum())
         }));
-        for class in &per_class {
+        for class in per_class {
             stress.push(std::array::from_fn(|c| column(&|i| class[i][c])));
         }
         Self {
@@ -174,4 +179,60 @@ pub fn walls_batch(
         )));
     }
     RecordBatch::try_new(schema, columns)
+}
+
+/// The mean per-particle stress over the samples taken since the last frame (LAMMPS `fix ave/atom`): kept by
+/// particle id, since the engine reorders its storage, and saved in checkpoints so that a resumed run averages
+/// exactly the samples the uninterrupted run would.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StressAverage {
+    /// Per class, per particle id: the sum of the samples.
+    sums: Vec<Vec<[f64; 6]>>,
+    samples: u64,
+}
+
+impl StressAverage {
+    /// Adds the engine's current per-particle stress.
+    pub fn sample(&mut self, engine: &Engine) {
+        let ids = &engine.particles().id;
+        let per_class = engine.particle_stress();
+        let n = ids.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+        if self.sums.len() != per_class.len() || self.sums.first().is_some_and(|c| c.len() != n) {
+            self.sums = vec![vec![[0.0; 6]; n]; per_class.len()];
+            self.samples = 0;
+        }
+        for (sum, class) in self.sums.iter_mut().zip(&per_class) {
+            for (k, s) in class.iter().enumerate() {
+                let slot = &mut sum[ids[k] as usize];
+                for c in 0..6 {
+                    slot[c] += s[c];
+                }
+            }
+        }
+        self.samples += 1;
+    }
+
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The mean in the engine's storage order, and a fresh start for the next frame.
+    pub fn take(&mut self, engine: &Engine) -> Vec<Vec<[f64; 6]>> {
+        let ids = &engine.particles().id;
+        let k = self.samples.max(1) as f64;
+        let mean = self
+            .sums
+            .iter()
+            .map(|sum| {
+                ids.iter()
+                    .map(|&i| sum[i as usize].map(|v| v / k))
+                    .collect()
+            })
+            .collect();
+        for sum in &mut self.sums {
+            sum.iter_mut().for_each(|s| *s = [0.0; 6]);
+        }
+        self.samples = 0;
+        mean
+    }
 }

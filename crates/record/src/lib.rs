@@ -21,7 +21,7 @@ pub mod writer;
 
 use std::path::{Path, PathBuf};
 
-pub use arrow_array::RecordBatch;
+pub use arrow_array::{Float32Array, RecordBatch};
 
 /// Errors of recording and reading; each names the file.
 #[derive(Debug, thiserror::Error)]

@@ -54,6 +54,12 @@ fn default_frame_interval() -> u64 {
 fn default_checkpoint_interval() -> u64 {
     10_000
 }
+fn default_stress_samples() -> u64 {
+    1
+}
+fn is_one(v: &u64) -> bool {
+    *v == 1
+}
 fn default_wall_thickness() -> f64 {
     1.0
 }
@@ -337,6 +343,11 @@ pub struct OutputSection {
     /// Steps between checkpoints; the recorded files are made complete on disk at each.
     #[serde(default = "default_checkpoint_interval")]
     pub checkpoint_interval: u64,
+    /// Per-particle stress samples per frame: a frame's stress columns are the mean of this many samples spaced
+    /// evenly over the steps since the previous frame, the last at the frame's step (LAMMPS `fix ave/atom`);
+    /// 1 records the frame step's stress alone. Left out of the trajectory hash at its default.
+    #[serde(default = "default_stress_samples", skip_serializing_if = "is_one")]
+    pub stress_samples: u64,
 }
 
 impl Default for OutputSection {
@@ -349,6 +360,7 @@ impl Default for OutputSection {
             profile_bin_width: default_profile_bin_width(),
             frame_interval: default_frame_interval(),
             checkpoint_interval: default_checkpoint_interval(),
+            stress_samples: default_stress_samples(),
         }
     }
 }
@@ -394,6 +406,8 @@ pub struct OutputSettings {
     pub profile_bin_width: f64,
     pub frame_interval: u64,
     pub checkpoint_interval: u64,
+    /// Stress samples averaged into each frame, spaced frame_interval / stress_samples steps apart.
+    pub stress_samples: u64,
 }
 
 /// A validated scene: everything the engine needs, with counts and tables derived.
@@ -1022,6 +1036,7 @@ impl Scene {
             ("output.sample_interval", o.sample_interval),
             ("output.frame_interval", o.frame_interval),
             ("output.checkpoint_interval", o.checkpoint_interval),
+            ("output.stress_samples", o.stress_samples),
         ] {
             if v == 0 {
                 return Err(bad(key, "must be at least 1".into()));
@@ -1042,6 +1057,15 @@ impl Scene {
                 ),
             ));
         }
+        if !o.frame_interval.is_multiple_of(o.stress_samples) {
+            return Err(bad(
+                "output.stress_samples",
+                format!(
+                    "must divide output.frame_interval = {} (the samples are evenly spaced between frames), got {}",
+                    o.frame_interval, o.stress_samples
+                ),
+            ));
+        }
         let width = o.profile_bin_width;
         if !(width.is_finite() && width > 0.0 && width <= simbox.lengths()[1]) {
             return Err(bad(
@@ -1053,6 +1077,7 @@ impl Scene {
             profile_bin_width: width,
             frame_interval: o.frame_interval,
             checkpoint_interval: o.checkpoint_interval,
+            stress_samples: o.stress_samples,
             thermo_interval: o.thermo_interval,
             sample_interval: o.sample_interval,
             equilibration_fraction: o.equilibration_fraction,

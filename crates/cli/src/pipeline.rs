@@ -1,0 +1,711 @@
+//! Pipelines: a whole study in one TOML file (`pipelines/*.toml`, docs/pipelines.md), expanded by
+//! `plugflow pipeline plan` into
+//!
+//! - one scene file per run (`DATA/scenes/<run>.toml`, the base scene with the run's settings written in),
+//! - the analysis settings (`DATA/settings/channel.args`),
+//! - the plan (`DATA/plan.json`: every run with its tags, which the report stages select from), and
+//! - a Makefile fragment (`DATA/pipeline.mk`) with one rule per output: each run depends on its scene file and the
+//!   binary, each analysis on its run and the settings, each figure on its tables, the report on its figures.
+//!
+//! Every file is rewritten only when its content changes, so make sees exactly what changed: an edit of the
+//! `[analysis]` table touches `channel.args` and no scene, and reruns no simulation.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail, ensure};
+use serde::{Deserialize, Serialize};
+
+use crate::figures;
+
+fn one() -> usize {
+    1
+}
+
+/// The pipeline file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineFile {
+    pub title: String,
+    #[serde(default)]
+    pub description: String,
+    /// Threads of each simulation; `make -j` runs several at once.
+    #[serde(default = "one")]
+    pub threads: usize,
+    #[serde(default)]
+    pub analysis: AnalysisSettings,
+    /// Suspension studies: every combination of walls × φ × F_D is one run.
+    #[serde(default)]
+    pub study: Vec<Study>,
+    /// Named wall shapes the studies refer to (`planar` needs no entry).
+    #[serde(default)]
+    pub walls: BTreeMap<String, WallShape>,
+    /// Scenes run as they are (the validation pipeline).
+    #[serde(default)]
+    pub run: Vec<PlainRun>,
+    pub speed_accuracy: Option<SpeedAccuracy>,
+    #[serde(default)]
+    pub report: ReportSettings,
+}
+
+/// `[analysis]`: the options of `plugflow analyze channel` (docs/analysis.md).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalysisSettings {
+    pub width: f64,
+    pub offset: f64,
+    pub kinetic: String,
+    pub blocks: usize,
+    pub factor: f64,
+    pub plug_tolerance: f64,
+    pub min_plug_fraction: f64,
+    pub from: Option<f64>,
+    pub to: Option<f64>,
+}
+
+impl Default for AnalysisSettings {
+    fn default() -> Self {
+        Self {
+            width: 2.5,
+            offset: 0.0,
+            kinetic: "relative".into(),
+            blocks: 10,
+            factor: 0.95,
+            plug_tolerance: 0.05,
+            min_plug_fraction: 0.25,
+            from: None,
+            to: None,
+        }
+    }
+}
+
+impl AnalysisSettings {
+    /// The command-line options of `plugflow analyze channel`.
+    pub fn args(&self) -> Vec<String> {
+        let mut a = vec![
+            format!("--width={}", self.width),
+            format!("--offset={}", self.offset),
+            format!("--kinetic={}", self.kinetic),
+            format!("--blocks={}", self.blocks),
+            format!("--factor={}", self.factor),
+            format!("--plug-tolerance={}", self.plug_tolerance),
+            format!("--min-plug-fraction={}", self.min_plug_fraction),
+        ];
+        a.extend(self.from.map(|t| format!("--from={t}")));
+        a.extend(self.to.map(|t| format!("--to={t}")));
+        a
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Base scene, relative to the pipeline file.
+    pub scene: PathBuf,
+    pub walls: Vec<String>,
+    /// Volume fractions (the base scene's colloid basis).
+    pub phi: Vec<f64>,
+    /// Body force F_D on the fluid, +x.
+    pub force: Vec<f64>,
+    /// Further overrides for every run of the study (`--set` keys).
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallShape {
+    pub topology: String,
+    pub amplitude: f64,
+    pub wavelength: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlainRun {
+    pub name: String,
+    pub scene: PathBuf,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    /// What the run is checked against (shown in the report beside its numbers).
+    #[serde(default)]
+    pub reference: String,
+}
+
+/// `[speed_accuracy]`: time-step scans per integrator (docs/pipelines.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedAccuracy {
+    pub integrators: Vec<IntegratorChoice>,
+    pub fluid: Option<FluidScan>,
+    pub suspension: Option<SuspensionScan>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorChoice {
+    pub name: String,
+    pub lambda: f64,
+}
+
+/// A reverse-Poiseuille fluid run per Δt: kT and viscosity.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidScan {
+    pub scene: PathBuf,
+    /// Simulated time of each run, τ.
+    pub time: f64,
+    pub dts: Vec<f64>,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+/// The developed flow of one study run continued at each Δt: plug velocity.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuspensionScan {
+    /// Name of the study run whose final checkpoint is the start.
+    pub from: String,
+    pub time: f64,
+    pub dts: Vec<f64>,
+    /// Frames per τ recorded for the plug velocity.
+    #[serde(default = "default_frames_per_tau")]
+    pub frames_per_tau: f64,
+}
+
+fn default_frames_per_tau() -> f64 {
+    5.0
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportSettings {
+    /// φ of the single-φ figures (paper: 60 %); default the largest φ of the planar runs.
+    pub phi: Option<f64>,
+    /// F_D of the single-force figures (paper: 0.12); default the largest F_D.
+    pub force: Option<f64>,
+}
+
+/// What a run is for; the report stages pick runs by kind and tags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RunKind {
+    /// A suspension study run: analysed as a channel.
+    Study,
+    /// A scene run as it is.
+    Plain,
+    /// Speed–accuracy scan of the fluid (may fail: a failure is a result).
+    ScanFluid,
+    /// Speed–accuracy scan of the developed suspension (may fail).
+    ScanSuspension,
+}
+
+/// One run of the plan.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PlannedRun {
+    pub name: String,
+    pub kind: RunKind,
+    /// The base scene it was made from.
+    pub source: PathBuf,
+    pub phi: Option<f64>,
+    pub force: Option<f64>,
+    /// Walls label (`planar`, or a `[walls.<label>]` name).
+    pub walls: Option<String>,
+    pub integrator: Option<String>,
+    pub dt: Option<f64>,
+    /// Run whose final checkpoint this one starts from.
+    pub initial: Option<String>,
+    pub reference: String,
+}
+
+impl PlannedRun {
+    /// A run with no tags yet.
+    fn new(name: String, kind: RunKind, source: PathBuf) -> Self {
+        Self {
+            name,
+            kind,
+            source,
+            phi: None,
+            force: None,
+            walls: None,
+            integrator: None,
+            dt: None,
+            initial: None,
+            reference: String::new(),
+        }
+    }
+
+    pub fn is_planar(&self) -> bool {
+        self.walls.as_deref() == Some("planar")
+    }
+
+    /// A scan run may fail (its failure is a point of the stability map); its target is `outcome`.
+    pub fn may_fail(&self) -> bool {
+        matches!(self.kind, RunKind::ScanFluid | RunKind::ScanSuspension)
+    }
+}
+
+/// The expanded pipeline, as `plan.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Plan {
+    pub name: String,
+    pub title: String,
+    pub description: String,
+    /// The pipeline file.
+    pub source: PathBuf,
+    pub data: PathBuf,
+    pub reports: PathBuf,
+    pub threads: usize,
+    pub analysis: AnalysisSettings,
+    pub report: ReportSettings,
+    pub integrators: Vec<IntegratorChoice>,
+    pub runs: Vec<PlannedRun>,
+}
+
+impl Plan {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("{}: not a plan of this plugflow", path.display()))
+    }
+
+    pub fn run_dir(&self, name: &str) -> PathBuf {
+        self.data.join("runs").join(name)
+    }
+
+    pub fn analysis_dir(&self, name: &str) -> PathBuf {
+        self.data.join("analysis").join(name)
+    }
+
+    pub fn sweep_dir(&self) -> PathBuf {
+        self.data.join("sweep")
+    }
+
+    pub fn plan_file(&self) -> PathBuf {
+        self.data.join("plan.json")
+    }
+
+    /// The file that says a run is done: `summary.json`, or `outcome` for runs that may fail.
+    pub fn run_target(&self, run: &PlannedRun) -> PathBuf {
+        self.run_dir(&run.name)
+            .join(if run.may_fail() { "outcome" } else { "summary.json" })
+    }
+
+    pub fn runs_of(&self, kind: RunKind) -> impl Iterator<Item = &PlannedRun> {
+        self.runs.iter().filter(move |r| r.kind == kind)
+    }
+}
+
+fn toml_literal(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// `0.40` → `40`, `0.12` → `120` (by 1000, three digits: `0.08` → `080`): run names without dots that sort.
+fn scaled(v: f64, by: f64) -> String {
+    let width = if by >= 1000.0 { 3 } else { 2 };
+    format!("{:0width$}", (v * by).round() as i64)
+}
+
+/// Index of the species with a radius (the colloid) in a scene's text, for its `volume_fraction` key.
+fn colloid_index(text: &str, path: &Path) -> Result<usize> {
+    let doc: toml::Table = toml::from_str(text).with_context(|| format!("parsing {}", path.display()))?;
+    let species = doc
+        .get("species")
+        .and_then(|s| s.as_array())
+        .with_context(|| format!("{}: no [[species]]", path.display()))?;
+    species
+        .iter()
+        .position(|s| s.get("radius").is_some())
+        .with_context(|| format!("{}: a study scene needs a colloid species (one with a radius)", path.display()))
+}
+
+/// Writes `text` to `path` unless it already holds exactly that, so that make sees no change where there is none.
+fn write_if_changed(path: &Path, text: &str) -> Result<bool> {
+    if std::fs::read_to_string(path).is_ok_and(|old| old == text) {
+        return Ok(false);
+    }
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(true)
+}
+
+/// A run with its scene text (overrides applied, validated).
+struct Expanded {
+    run: PlannedRun,
+    text: String,
+}
+
+fn expand_scene(
+    base: &Path,
+    overrides: &[String],
+    name: &str,
+    pipeline: &Path,
+) -> Result<String> {
+    let text = std::fs::read_to_string(base).with_context(|| format!("reading {} (run {name})", base.display()))?;
+    let text = plugflow_sim::scene::apply_overrides(&text, base, overrides)?;
+    // Validate now, so that a bad combination fails at plan time naming the run, not in the middle of make.
+    plugflow_sim::Scene::from_toml(&text, base, &[]).with_context(|| {
+        format!(
+            "{}: run {name} (scene {} with {}) is not a valid scene",
+            pipeline.display(),
+            base.display(),
+            overrides.join(", ")
+        )
+    })?;
+    Ok(format!(
+        "# Generated by `plugflow pipeline plan {}` for run {name}: {} with {}. Do not edit; edit the pipeline.\n{text}",
+        pipeline.display(),
+        base.display(),
+        if overrides.is_empty() { "no overrides".to_string() } else { overrides.join(", ") }
+    ))
+}
+
+fn set_overrides(set: &BTreeMap<String, toml::Value>) -> Vec<String> {
+    set.iter().map(|(k, v)| format!("{k}={}", toml_literal(v))).collect()
+}
+
+fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
+    let root = pipeline.parent().unwrap_or(Path::new("."));
+    let mut out: Vec<Expanded> = Vec::new();
+    for study in &file.study {
+        let base = root.join(&study.scene);
+        let base_text =
+            std::fs::read_to_string(&base).with_context(|| format!("reading {}", base.display()))?;
+        let colloid = colloid_index(&base_text, &base)?;
+        ensure!(
+            !study.walls.is_empty() && !study.phi.is_empty() && !study.force.is_empty(),
+            "{}: a [[study]] needs at least one each of walls, phi and force",
+            pipeline.display()
+        );
+        for walls in &study.walls {
+            let wall_overrides: Vec<String> = if walls == "planar" {
+                vec!["walls.topology=planar".into()]
+            } else {
+                let shape = file.walls.get(walls).with_context(|| {
+                    format!(
+                        "{}: walls \"{walls}\" is neither planar nor defined in a [walls.{walls}] table (defined: {})",
+                        pipeline.display(),
+                        file.walls.keys().cloned().collect::<Vec<_>>().join(", ")
+                    )
+                })?;
+                vec![
+                    format!("walls.topology={}", shape.topology),
+                    format!("walls.amplitude={}", shape.amplitude),
+                    format!("walls.wavelength={}", shape.wavelength),
+                ]
+            };
+            for &phi in &study.phi {
+                for &force in &study.force {
+                    let name = format!("{walls}-p{}-f{}", scaled(phi, 100.0), scaled(force, 1000.0));
+                    let mut overrides = wall_overrides.clone();
+                    overrides.push(format!("species.{colloid}.volume_fraction={phi}"));
+                    overrides.push(format!("body_force.force=[{force}, 0.0, 0.0]"));
+                    overrides.extend(set_overrides(&study.set));
+                    let text = expand_scene(&base, &overrides, &name, pipeline)?;
+                    out.push(Expanded {
+                        run: PlannedRun {
+                            phi: Some(phi),
+                            force: Some(force),
+                            walls: Some(walls.clone()),
+                            ..PlannedRun::new(name, RunKind::Study, base.clone())
+                        },
+                        text,
+                    });
+                }
+            }
+        }
+    }
+    for r in &file.run {
+        let base = root.join(&r.scene);
+        let text = expand_scene(&base, &set_overrides(&r.set), &r.name, pipeline)?;
+        out.push(Expanded {
+            run: PlannedRun {
+                reference: r.reference.clone(),
+                ..PlannedRun::new(r.name.clone(), RunKind::Plain, base)
+            },
+            text,
+        });
+    }
+    if let Some(sa) = &file.speed_accuracy {
+        for integ in &sa.integrators {
+            let slug: String = integ
+                .name
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+                .collect();
+            if let Some(fluid) = &sa.fluid {
+                let base = root.join(&fluid.scene);
+                for &dt in &fluid.dts {
+                    let name = format!("scan-fluid-{slug}-dt{dt}");
+                    let steps = (fluid.time / dt).round() as u64;
+                    let mut overrides = vec![
+                        format!("run.dt={dt}"),
+                        format!("run.steps={steps}"),
+                        "integrator.kind=groot-warren".into(),
+                        format!("integrator.lambda={}", integ.lambda),
+                    ];
+                    overrides.extend(set_overrides(&fluid.set));
+                    let text = expand_scene(&base, &overrides, &name, pipeline)?;
+                    out.push(Expanded {
+                        run: PlannedRun {
+                            integrator: Some(integ.name.clone()),
+                            dt: Some(dt),
+                            ..PlannedRun::new(name, RunKind::ScanFluid, base.clone())
+                        },
+                        text,
+                    });
+                }
+            }
+            if let Some(susp) = &sa.suspension {
+                let from = out
+                    .iter()
+                    .find(|e| e.run.name == susp.from && e.run.kind == RunKind::Study)
+                    .with_context(|| {
+                        format!(
+                            "{}: [speed_accuracy.suspension] from = \"{}\" is not a study run of this pipeline",
+                            pipeline.display(),
+                            susp.from
+                        )
+                    })?
+                    .run
+                    .clone();
+                for &dt in &susp.dts {
+                    let name = format!("scan-suspension-{slug}-dt{dt}");
+                    let steps = (susp.time / dt).round() as u64;
+                    let frame = ((1.0 / susp.frames_per_tau) / dt).round().max(1.0) as u64;
+                    let overrides = vec![
+                        format!("run.dt={dt}"),
+                        format!("run.steps={steps}"),
+                        "integrator.kind=groot-warren".into(),
+                        format!("integrator.lambda={}", integ.lambda),
+                        format!("output.frame_interval={frame}"),
+                        // Only the velocity is measured: frames of instantaneous stress, whatever the study used.
+                        "output.stress_samples=1".into(),
+                        format!("output.thermo_interval={frame}"),
+                        format!("output.checkpoint_interval={}", steps.max(1)),
+                        "output.equilibration_fraction=0.0".into(),
+                    ];
+                    // The base is the scene the `from` run was made of, as generated.
+                    let base = PathBuf::from(format!("<run {}>", from.name));
+                    let source_text = out
+                        .iter()
+                        .find(|e| e.run.name == from.name)
+                        .map(|e| e.text.clone())
+                        .unwrap_or_default();
+                    let text = plugflow_sim::scene::apply_overrides(&source_text, &base, &overrides)?;
+                    plugflow_sim::Scene::from_toml(&text, &base, &[])
+                        .with_context(|| format!("{}: run {name} is not a valid scene", pipeline.display()))?;
+                    out.push(Expanded {
+                        run: PlannedRun {
+                            kind: RunKind::ScanSuspension,
+                            name,
+                            integrator: Some(integ.name.clone()),
+                            dt: Some(dt),
+                            initial: Some(from.name.clone()),
+                            ..from.clone()
+                        },
+                        text,
+                    });
+                }
+            }
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for e in &out {
+        if !seen.insert(e.run.name.clone()) {
+            bail!("{}: two runs are both named {}", pipeline.display(), e.run.name);
+        }
+    }
+    ensure!(!out.is_empty(), "{}: the pipeline has no runs", pipeline.display());
+    Ok(out)
+}
+
+/// Reads `pipeline`, writes the scenes, settings, plan and Makefile fragment under `data`, and returns the plan.
+pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<Plan> {
+    let text = std::fs::read_to_string(pipeline).with_context(|| format!("reading {}", pipeline.display()))?;
+    let file: PipelineFile =
+        toml::from_str(&text).with_context(|| format!("{}: not a valid pipeline", pipeline.display()))?;
+    ensure!(file.threads >= 1, "{}: threads must be at least 1", pipeline.display());
+    let expanded = expand(&file, pipeline)?;
+    let plan = Plan {
+        name: name.to_string(),
+        title: file.title.clone(),
+        description: file.description.clone(),
+        source: pipeline.to_path_buf(),
+        data: data.to_path_buf(),
+        reports: reports.to_path_buf(),
+        threads: file.threads,
+        analysis: file.analysis.clone(),
+        report: file.report.clone(),
+        integrators: file.speed_accuracy.as_ref().map(|s| s.integrators.clone()).unwrap_or_default(),
+        runs: expanded.iter().map(|e| e.run.clone()).collect(),
+    };
+    for e in &expanded {
+        write_if_changed(&data.join("scenes").join(format!("{}.toml", e.run.name)), &e.text)?;
+    }
+    write_if_changed(
+        &data.join("settings").join("channel.args"),
+        &(plan.analysis.args().join("\n") + "\n"),
+    )?;
+    write_if_changed(&plan.plan_file(), &(serde_json::to_string_pretty(&plan)? + "\n"))?;
+    write_if_changed(&data.join("pipeline.mk"), &makefile(&plan))?;
+    Ok(plan)
+}
+
+fn paths(list: impl IntoIterator<Item = PathBuf>) -> String {
+    list.into_iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The Makefile fragment: one rule per file the pipeline makes. `$(BIN)` is the main Makefile's binary;
+/// `$(ENGINE_STAMP)` and `$(ANALYSIS_STAMP)` are files holding a hash of the engine's and the analysis's sources,
+/// which the main Makefile rewrites only when those change: a run depends on the engine it was made with, an
+/// analysis on the analysis code, and a figure or the page on the binary (they are cheap to redo).
+fn makefile(plan: &Plan) -> String {
+    let mut mk = format!(
+        "# Generated by `plugflow pipeline plan {}`; rewritten when the pipeline changes. Do not edit.\n\
+         # {}\n\n",
+        plan.source.display(),
+        plan.title
+    );
+    // The fragment is remade (and the scenes rewritten) when the pipeline or a base scene changes.
+    let sources: std::collections::BTreeSet<PathBuf> = plan
+        .runs
+        .iter()
+        .map(|r| r.source.clone())
+        .chain([plan.source.clone()])
+        .collect();
+    let _ = writeln!(mk, "{}: {}\n", plan.data.join("pipeline.mk").display(), paths(sources));
+    let scene = |r: &PlannedRun| plan.data.join("scenes").join(format!("{}.toml", r.name));
+    let threads = plan.threads;
+    for r in &plan.runs {
+        let target = plan.run_target(r);
+        let dir = plan.run_dir(&r.name);
+        let (initial_dep, initial_arg) = match &r.initial {
+            Some(from) => {
+                let from_run = plan.runs.iter().find(|x| &x.name == from);
+                let dep = from_run.map(|f| plan.run_target(f)).unwrap_or_default();
+                (
+                    format!(" {}", dep.display()),
+                    format!(" --initial {}", plan.run_dir(from).join("checkpoint.bin").display()),
+                )
+            }
+            None => (String::new(), String::new()),
+        };
+        let _ = writeln!(
+            mk,
+            "{}: {} $(ENGINE_STAMP){initial_dep} | $(BIN)",
+            target.display(),
+            scene(r).display()
+        );
+        let simulate = format!(
+            "$(BIN) simulate {} --out {} --threads {threads} --quiet{initial_arg}",
+            scene(r).display(),
+            dir.display()
+        );
+        if r.may_fail() {
+            // A scan run that stops with plugflow's stability error (error.txt) is a result, not a failure of
+            // the pipeline; anything else (no error.txt: a crash, a bad scene) fails the build.
+            let _ = writeln!(
+                mk,
+                "\t@echo 'simulate {name} (may fail)'; rm -f $@; mkdir -p $(@D); if {simulate} 2>{dir}.log; then echo ok > $@; \
+                 elif test -s {dir}/error.txt; then echo failed > $@; else cat {dir}.log; exit 1; fi\n",
+                name = r.name,
+                dir = dir.display()
+            );
+        } else {
+            let _ = writeln!(mk, "\t@echo 'simulate {}'\n\t@{simulate}\n", r.name);
+        }
+    }
+    let settings = plan.data.join("settings").join("channel.args");
+    let mut channels = Vec::new();
+    for r in plan.runs_of(RunKind::Study) {
+        let out = plan.analysis_dir(&r.name);
+        let target = out.join("channel.json");
+        let _ = writeln!(
+            mk,
+            "{}: {} {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'analyse {}'; mkdir -p $(@D)\n\t@$(BIN) analyze channel {} $$(cat {}) --out {} 2>{}.log || (cat {}.log; exit 1)\n",
+            target.display(),
+            plan.run_target(r).display(),
+            settings.display(),
+            r.name,
+            plan.run_dir(&r.name).display(),
+            settings.display(),
+            out.display(),
+            out.display(),
+            out.display()
+        );
+        channels.push(target);
+    }
+    let sweep = plan.sweep_dir().join("sweep.json");
+    if !channels.is_empty() {
+        let dirs = paths(plan.runs_of(RunKind::Study).map(|r| plan.analysis_dir(&r.name)));
+        let _ = writeln!(
+            mk,
+            "{}: {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'sweep'; mkdir -p $(@D)\n\t@$(BIN) analyze sweep {dirs} --out {} 2>{}.log || (cat {}.log; exit 1)\n",
+            sweep.display(),
+            paths(channels.iter().cloned()),
+            plan.sweep_dir().display(),
+            plan.sweep_dir().display(),
+            plan.sweep_dir().display()
+        );
+    }
+    let mut pngs = Vec::new();
+    for f in figures::planned(plan) {
+        let png = plan.reports.join(format!("{}.png", f.id));
+        let deps = paths(f.inputs);
+        let _ = writeln!(
+            mk,
+            "{}: {} {deps} $(BIN)\n\t@echo 'draw {}'\n\t@$(BIN) report figure {} --plan {}\n",
+            png.display(),
+            plan.plan_file().display(),
+            f.id,
+            f.id,
+            plan.plan_file().display()
+        );
+        pngs.push(png);
+    }
+    for r in plan.runs_of(RunKind::Plain) {
+        let stem = plan.reports.join(format!("profile-{}", r.name));
+        let _ = writeln!(
+            mk,
+            "{}.png: {} $(BIN)\n\t@$(BIN) draw-profile {} --out {}\n",
+            stem.display(),
+            plan.run_target(r).display(),
+            plan.run_dir(&r.name).display(),
+            stem.display()
+        );
+        pngs.push(stem.with_extension("png"));
+    }
+    let index = plan.reports.join("index.html");
+    let page_inputs: Vec<PathBuf> = pngs
+        .iter()
+        .cloned()
+        .chain((!channels.is_empty()).then(|| sweep.clone()))
+        .chain(plan.runs_of(RunKind::Plain).map(|r| plan.run_target(r)))
+        .collect();
+    let _ = writeln!(
+        mk,
+        "{}: {} {} $(BIN)\n\t@$(BIN) report page --plan {}\n",
+        index.display(),
+        plan.plan_file().display(),
+        paths(page_inputs),
+        plan.plan_file().display()
+    );
+    let _ = writeln!(mk, "PIPELINE_REPORT := {}", index.display());
+    let _ = writeln!(
+        mk,
+        "PIPELINE_SIMULATIONS := {}",
+        paths(plan.runs.iter().map(|r| plan.run_target(r)))
+    );
+    mk
+}
