@@ -25,7 +25,7 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
 	@touch $@
 
-test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, then the pipeline's wiring and its report in headless Chromium (release; ~33 min on 2 cores, build included)
+test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, then the pipeline's wiring and its report in headless Chromium (release; ~25 min on 2 cores, build included)
 	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
 	bash tests/pipeline/check.sh
 

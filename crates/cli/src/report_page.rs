@@ -65,6 +65,19 @@ fn verdict(ok: Option<bool>) -> &'static str {
     }
 }
 
+/// The colloids' share of τ_yy (their interaction classes, configurational part), averaged over the bins: the
+/// total is dominated by the solvent's own pressure (p ≈ 23.7 for this DPD fluid).
+fn colloid_tau_yy(plan: &Plan, r: &PlannedRun) -> Option<f64> {
+    let b = table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok()?;
+    let parts: Vec<&Vec<f64>> = b
+        .iter()
+        .filter(|(k, _)| k.starts_with("tau_") && k.ends_with("_yy") && k.contains("colloid"))
+        .map(|(_, v)| v)
+        .collect();
+    let n = parts.first()?.len();
+    (n > 0).then(|| (0..n).map(|i| parts.iter().map(|v| v[i]).sum::<f64>()).sum::<f64>() / n as f64)
+}
+
 /// The values joined, or a note that there are none.
 fn list(items: Vec<String>) -> String {
     if items.is_empty() { "no run gives this value (no plug or no layer)".into() } else { items.join("; ") }
@@ -121,6 +134,37 @@ fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
         paper: "b grows as φ falls".into(),
         ours: list(means.iter().map(|(p, b)| format!("φ {p}: b/σ_c {}", f(*b, 2))).collect()),
         verdict: verdict((means.len() >= 2).then(|| means[0].1 > means[means.len() - 1].1)),
+    });
+
+    // Fig. 5: the normalised profiles (v − v_s)/(v_c − v_s) of the runs at the figure φ, bin by bin.
+    let normalised: Vec<Vec<f64>> = s
+        .by_force()
+        .into_iter()
+        .filter_map(|r| {
+            let c = get(r)?;
+            let v_c = c.plug.as_ref()?.velocity;
+            let bins = table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok()?;
+            Some(bins.get("vx")?.iter().map(|v| (v - c.slip) / (v_c - c.slip)).collect())
+        })
+        .collect();
+    let collapse = (normalised.len() >= 2 && normalised.iter().all(|n| n.len() == normalised[0].len())).then(|| {
+        (0..normalised[0].len())
+            .map(|k| {
+                let (lo, hi) = span(&normalised.iter().map(|n| n[k]).collect::<Vec<_>>());
+                hi - lo
+            })
+            .fold(0.0, f64::max)
+    });
+    out.push(Trend {
+        figure: "Fig. 5",
+        paper: "normalised velocity profiles nearly the same for all F_D".into(),
+        ours: format!(
+            "largest difference between the {} runs' normalised profiles at φ = {}, over the bins: {}; rule: below 0.1",
+            normalised.len(),
+            opt(s.phi(), 2),
+            opt(collapse, 3)
+        ),
+        verdict: verdict(collapse.map(|d| d < 0.1)),
     });
 
     let fl: Vec<f64> = by_force.iter().filter_map(|c| Some(c.layer.as_ref()?.fluctuation_ratio)).collect();
@@ -249,6 +293,19 @@ fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
         })),
     });
 
+    // The same with the colloids' interaction classes alone: the total τ_yy carries the solvent's pressure
+    // (≈ −24 here) whatever φ, which can hide the colloids' part.
+    let colloid: Vec<(f64, f64)> = s.by_phi().into_iter().filter_map(|r| Some((r.phi?, colloid_tau_yy(plan, r)?))).collect();
+    out.push(Trend {
+        figure: "Fig. 14 (colloid part)",
+        paper: "|τ_yy| grows with φ, read on the colloids' interaction classes of τ_yy (ours; the paper does not split)".into(),
+        ours: format!(
+            "{}; rule: each step up in φ raises it by more than 10 %",
+            list(colloid.iter().map(|(p, t)| format!("φ {}: {}", f(*p, 2), f(*t, 2))).collect())
+        ),
+        verdict: verdict((colloid.len() >= 2).then(|| colloid.windows(2).all(|w| w[1].1.abs() > 1.1 * w[0].1.abs()))),
+    });
+
     let walls: Vec<(String, Option<f64>, f64, f64)> = s
         .by_walls()
         .into_iter()
@@ -350,6 +407,7 @@ pub fn write(plan: &Plan) -> Result<()> {
                 continue;
             };
             let summary = json(&plan.run_dir(&r.name).join("summary.json"));
+            let colloid_tyy = colloid_tau_yy(plan, r);
             let cpu = summary
                 .as_ref()
                 .and_then(|s| Some(s.get("wall_seconds")?.as_f64()? * s.get("threads")?.as_f64()?));
@@ -364,6 +422,7 @@ pub fn write(plan: &Plan) -> Result<()> {
                 c.plug.as_ref().map_or("—".into(), |p| f(100.0 * p.fraction, 0)),
                 c.layer.as_ref().map_or("—".into(), |l| f(l.thickness_over_sigma, 2)),
                 f(c.tau_yy_mean, 2),
+                opt(colloid_tyy, 2),
                 f(c.wall_stress.force_balance, 3),
                 format!("{} ({})", f(100.0 * c.momentum.residual, 1), f(100.0 * c.momentum.noise, 1)),
                 opt(cpu, 0),
@@ -373,13 +432,17 @@ pub fn write(plan: &Plan) -> Result<()> {
             heading: "Runs".into(),
             text: vec![
                 "Every suspension run of the pipeline and its channel quantities (docs/analysis.md). The momentum balance \
-                 residual is the relative misfit of dτ_xy/dy to the body force, beside its statistical noise."
+                 residual is the relative misfit of dτ_xy/dy to the body force, beside its statistical noise. τ_yy \
+                 colloid classes: the configurational τ_yy of the colloids' interactions alone (colloid–colloid, \
+                 colloid–fluid, colloid–wall), averaged over the bins; the rest of τ_yy is mostly the solvent's own \
+                 pressure."
                     .into(),
             ],
             tables: vec![Table {
                 caption: String::new(),
                 header: [
-                    "run", "φ_box", "φ_free", "F_D", "walls", "v_s", "v_c", "plug %", "b/σ_c", "τ_yy mean", "τ_w",
+                    "run", "φ_box", "φ_free", "F_D", "walls", "v_s", "v_c", "plug %", "b/σ_c", "τ_yy mean",
+                    "τ_yy colloid classes", "τ_w",
                     "momentum residual % (noise)", "CPU s",
                 ]
                 .map(String::from)
