@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use plugflow_analysis::channel::{Channel, ChannelSpec};
 use plugflow_analysis::sweep::Sweep;
 use plugflow_analysis::{BinSpec, KineticFrame, Profile, Run, table};
@@ -132,6 +132,24 @@ impl ChannelArgs {
             min_plug_fraction: self.min_plug_fraction,
         }
     }
+}
+
+/// The options of `analyze channel` alone, for settings given as arguments elsewhere (a pipeline's
+/// `[analysis]`, whose `settings/channel.args` the make rules pass to `analyze channel`).
+#[derive(Parser)]
+#[command(no_binary_name = true)]
+struct ChannelOptions {
+    #[command(flatten)]
+    bins: BinArgs,
+    #[command(flatten)]
+    channel: ChannelArgs,
+}
+
+/// The bin and channel specs that `analyze channel ARGS` would use: one reading of the options, so that the
+/// speed–accuracy scan analyses its runs exactly as the pipeline's analyses do.
+pub fn channel_specs(args: &[String]) -> Result<(BinSpec, ChannelSpec)> {
+    let o = ChannelOptions::try_parse_from(args)?;
+    Ok((o.bins.spec(), o.channel.spec()))
 }
 
 /// What bins.json says about its table.

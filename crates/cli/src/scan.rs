@@ -10,8 +10,8 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use plugflow_analysis::channel::{Channel, ChannelSpec};
-use plugflow_analysis::{BinSpec, KineticFrame, Run};
+use plugflow_analysis::Run;
+use plugflow_analysis::channel::Channel;
 use plugflow_report::{Chart, Legend, Series, Style};
 use serde::Serialize;
 
@@ -105,19 +105,10 @@ fn reverse_poiseuille_viscosity(dir: &Path) -> Result<Measured> {
 
 fn plug_velocity(plan: &Plan, dir: &Path) -> Result<Measured> {
     let run = Run::open(dir)?;
-    let a = &plan.analysis;
-    let bins = BinSpec {
-        width: a.width,
-        offset: a.offset,
-        kinetic: if a.kinetic == "lab" { KineticFrame::Laboratory } else { KineticFrame::Relative },
-        blocks: a.blocks,
-        ..BinSpec::default()
-    };
-    let spec = ChannelSpec {
-        factor: a.factor,
-        plug_tolerance: a.plug_tolerance,
-        min_plug_fraction: a.min_plug_fraction,
-    };
+    let (mut bins, spec) = crate::analyze::channel_specs(&plan.analysis.args())?;
+    // A scan run is short and starts developed: all of it is analysed, whatever window the study runs use.
+    bins.from = None;
+    bins.to = None;
     let (c, _) = Channel::analyze(&run, &bins, &spec)?;
     let plug = c
         .plug
