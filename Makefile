@@ -6,7 +6,7 @@ RUNS := data/runs
 SCENES := pipelines/scenes
 SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
-.PHONY: help build test validate figures bench sample-run clean walls
+.PHONY: help build test validate figures bench sample-run clean walls paper-scale
 .DEFAULT_GOAL := help
 
 help: ## list the targets
@@ -45,9 +45,17 @@ JOBS ?= $(shell nproc)
 PLAN_MK := $(PIPELINE_DATA)/pipeline.mk
 export PIPELINE PIPELINE_FILE PIPELINE_DATA PIPELINE_REPORTS
 
-figures: $(BIN) ## run the pipeline (PIPELINE=quick by default; PIPELINE=paper, PIPELINE=validation) and write its report
+# The paper-scale runs' derived tables are committed (data/paper-scale, made by `make paper-scale` from the
+# sensitivity pipeline's runs); every `make figures` draws their report too (seconds) and the pipeline's page
+# carries their tables.
+PAPER_SCALE := data/paper-scale
+figures: $(BIN) ## run the pipeline (PIPELINE=quick by default; PIPELINE=paper, sensitivity, validation) and write its report, with the committed paper-scale runs' report beside it
 	@start=$$(date +%s); $(MAKE) --no-print-directory -j$(JOBS) pipeline && \
+	  if [ -f $(PAPER_SCALE)/plan.json ]; then $(BIN) report all --plan $(PAPER_SCALE)/plan.json; fi && \
 	  echo "plugflow: pipeline $(PIPELINE) done in $$(( $$(date +%s) - start )) s (build excluded): $(PIPELINE_REPORTS)/report.md, $(PIPELINE_REPORTS)/index.html"
+
+paper-scale: $(BIN) ## copy the sensitivity pipeline's derived tables (no frames) to data/paper-scale for committing (after PIPELINE=sensitivity make figures)
+	bash pipelines/studies/paper-scale.sh data/pipelines/sensitivity $(PAPER_SCALE)
 
 # A run depends on the engine that made it, an analysis on the analysis code: each stamp holds a hash of those
 # sources and is rewritten only when they change (at parse time, so `make -n` sees it too), so a change to the

@@ -659,7 +659,7 @@ pub(crate) fn column_f64(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
     Ok(c.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
 }
 
-fn column_u64(df: &DataFrame, name: &str) -> PolarsResult<Vec<u64>> {
+pub(crate) fn column_u64(df: &DataFrame, name: &str) -> PolarsResult<Vec<u64>> {
     let c = df.column(name)?.cast(&DataType::UInt64)?;
     Ok(c.u64()?.iter().map(|v| v.unwrap_or(0)).collect())
 }

@@ -25,6 +25,21 @@ pub struct ChannelSpec {
     /// core within 5 % of its maximum spans √0.05 = 22 % of the channel: 0.25 tells the two apart.
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub min_plug_fraction: f64,
+    /// Which criterion places the edge of the shear layer (the yield plane).
+    #[serde(default)]
+    pub criterion: YieldCriterion,
+    /// Shear-rate criterion: the layer ends where |γ̇| first falls below this fraction of the largest |γ̇|
+    /// between that wall and the centre.
+    #[serde(default = "default_shear_rate_fraction")]
+    pub shear_rate_fraction: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+fn default_shear_rate_fraction() -> f64 {
+    0.1
 }
 
 impl Default for ChannelSpec {
@@ -33,7 +48,86 @@ impl Default for ChannelSpec {
             factor: 0.95,
             plug_tolerance: 0.05,
             min_plug_fraction: 0.25,
+            criterion: YieldCriterion::default(),
+            shear_rate_fraction: default_shear_rate_fraction(),
         }
+    }
+}
+
+/// Where the shear layer ends: the paper's velocity criterion (Eq. 10) or one of two alternatives, so that a
+/// yield surface can be re-analysed under each from the same recorded runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum YieldCriterion {
+    /// Paper Eq. 10: where v = v_s + factor·(v_c − v_s).
+    #[default]
+    Velocity,
+    /// Where |γ̇| falls below `shear_rate_fraction` of its largest value in that half of the channel.
+    ShearRate,
+    /// Where the linear τ_xy profile meets the yield stress τ_y of a Herschel–Bulkley law
+    /// τ_xy = τ_y + K·γ̇ⁿ fitted to that half's bins (each wall's own fit).
+    Stress,
+}
+
+/// A Herschel–Bulkley law τ = τ_y + K·γ̇ⁿ fitted to (γ̇, τ_xy) points: n by a scan over [0.05, 2] in steps of
+/// 0.005, (τ_y, K) by linear least squares at each n, the n of the smallest residual kept.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HerschelBulkley {
+    #[serde(deserialize_with = "crate::nan_if_null")]
+    pub tau_y: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
+    pub k: f64,
+    #[serde(deserialize_with = "crate::nan_if_null")]
+    pub n: f64,
+    /// Root-mean-square residual (kT/r_c³) and the number of points.
+    #[serde(deserialize_with = "crate::nan_if_null")]
+    pub rms: f64,
+    pub points: usize,
+}
+
+impl HerschelBulkley {
+    /// Fits the law to the points with γ̇ > 0; None with fewer than four.
+    pub fn fit(points: &[(f64, f64)]) -> Option<Self> {
+        let pts: Vec<(f64, f64)> = points
+            .iter()
+            .copied()
+            .filter(|(g, t)| *g > 0.0 && g.is_finite() && t.is_finite())
+            .collect();
+        if pts.len() < 4 {
+            return None;
+        }
+        let m = pts.len() as f64;
+        let mut best: Option<Self> = None;
+        for k in 0..=390 {
+            let n = 0.05 + 0.005 * k as f64;
+            let x: Vec<f64> = pts.iter().map(|(g, _)| g.powf(n)).collect();
+            let xm = x.iter().sum::<f64>() / m;
+            let tm = pts.iter().map(|p| p.1).sum::<f64>() / m;
+            let sxx: f64 = x.iter().map(|v| (v - xm).powi(2)).sum();
+            if !(sxx > 0.0) {
+                continue;
+            }
+            let sxy: f64 = x.iter().zip(&pts).map(|(v, p)| (v - xm) * (p.1 - tm)).sum();
+            let kk = sxy / sxx;
+            let tau_y = tm - kk * xm;
+            let rms = (x
+                .iter()
+                .zip(&pts)
+                .map(|(v, p)| (p.1 - tau_y - kk * v).powi(2))
+                .sum::<f64>()
+                / m)
+                .sqrt();
+            if best.as_ref().is_none_or(|b| rms < b.rms) {
+                best = Some(Self {
+                    tau_y,
+                    k: kk,
+                    n,
+                    rms,
+                    points: pts.len(),
+                });
+            }
+        }
+        best
     }
 }
 
@@ -68,6 +162,10 @@ pub struct Edge {
     /// b: distance of the edge from the wall (r_c).
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub thickness: f64,
+    /// Its standard error (velocity criterion: the bins' velocity errors propagated through the interpolation;
+    /// NaN for the other criteria).
+    #[serde(default = "nan", deserialize_with = "crate::nan_if_null")]
+    pub thickness_err: f64,
     /// Stresses interpolated at the edge (τ_xy mirrored for the upper wall).
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub tau_xx: f64,
@@ -85,6 +183,9 @@ pub struct Layer {
     /// Mean thickness b (r_c) and b/σ_c with σ_c the colloid radius (the paper's unit; NaN without colloids).
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub thickness: f64,
+    /// Standard error of b (r_c), the two edges taken as independent.
+    #[serde(default = "nan", deserialize_with = "crate::nan_if_null")]
+    pub thickness_err: f64,
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub thickness_over_sigma: f64,
     /// Mean |dv/dy| over the layer bins (1/τ).
@@ -103,6 +204,13 @@ pub struct Layer {
     pub fluctuation_max: f64,
     #[serde(deserialize_with = "crate::nan_if_null")]
     pub fluctuation_ratio: f64,
+    /// The criterion that placed the edges.
+    #[serde(default)]
+    pub criterion: YieldCriterion,
+    /// Herschel–Bulkley fits of the lower and upper halves (whatever the criterion; the stress criterion uses
+    /// their τ_y).
+    #[serde(default)]
+    pub herschel_bulkley: [Option<HerschelBulkley>; 2],
 }
 
 /// Wall shear stress three ways (kT/r_c³).
@@ -180,6 +288,10 @@ pub struct Channel {
     /// (γ̇, τ_xy) of the bins in the shear layers, mirrored to the lower wall's signs and kept where both are
     /// positive, for the constitutive power law across runs.
     pub layer_points: Vec<(f64, f64)>,
+    /// The steady-state verdict whose start opened the window (None when the window was given or taken from
+    /// the scene's equilibration fraction).
+    #[serde(default)]
+    pub steady: Option<crate::steady::Steady>,
 }
 
 impl Channel {
@@ -281,39 +393,130 @@ impl Channel {
 
         let (plug, no_plug) = find_plug(&y, &v, kept, slip, (y_lower, y_upper), spec);
         let layer = plug.as_ref().map(|p| {
-            let edge = |from_lower: bool| -> Option<Edge> {
-                let order: Vec<usize> = if from_lower {
-                    (first_inside..n).collect()
+            // Stresses and positions interpolated linearly between the bins around `ye`.
+            let edge_at = |ye: f64, from_lower: bool| -> Edge {
+                let j = y.iter().position(|&c| c >= ye).unwrap_or(n - 1).max(1);
+                let i = j - 1;
+                let t = if y[j] > y[i] { (ye - y[i]) / (y[j] - y[i]) } else { 0.0 };
+                let at = |f: &[f64]| f[i] + t * (f[j] - f[i]);
+                let mirror = if from_lower { 1.0 } else { -1.0 };
+                Edge {
+                    y: ye,
+                    thickness: if from_lower { ye - y_lower } else { y_upper - ye },
+                    thickness_err: f64::NAN,
+                    tau_xx: at(&txx),
+                    tau_xy: mirror * at(&txy),
+                    tau_yy: at(&tyy),
+                }
+            };
+            // From the wall to the centre bin of the plug, the bins of one half.
+            let centre = y
+                .iter()
+                .position(|&c| c >= 0.5 * (p.lo + p.hi))
+                .unwrap_or(n / 2);
+            let walk = |from_lower: bool| -> Vec<usize> {
+                if from_lower {
+                    (first_inside..=centre.max(first_inside)).collect()
                 } else {
-                    (0..=last_inside).rev().collect()
-                };
-                let v_s = if from_lower { slip_lower } else { slip_upper };
-                let target = v_s + spec.factor * (p.velocity - v_s);
-                let pos = order.iter().position(|&i| v[i] >= target)?;
+                    (centre.min(last_inside)..=last_inside).rev().collect()
+                }
+            };
+            // Linear interpolation of where the sequence `f` along `order` first reaches `target` (rising).
+            let crossing = |order: &[usize], f: &dyn Fn(usize) -> f64, target: f64| -> Option<f64> {
+                let pos = order.iter().position(|&i| f(i) >= target)?;
                 if pos == 0 {
                     return None;
                 }
                 let (i, j) = (order[pos - 1], order[pos]);
-                let t = (target - v[i]) / (v[j] - v[i]);
-                let at = |f: &[f64]| f[i] + t * (f[j] - f[i]);
-                let ye = at(&y);
+                let t = (target - f(i)) / (f(j) - f(i));
+                Some(y[i] + t * (y[j] - y[i]))
+            };
+            // The layer proper: from the steepest bin towards the centre (a slip zone at the wall is not part of
+            // the layer's constitutive law, and the bins across its kink mix the two).
+            let from_steepest = |from_lower: bool| -> Vec<usize> {
+                let order = walk(from_lower);
                 let mirror = if from_lower { 1.0 } else { -1.0 };
+                let g = |i: usize| mirror * kept[i].shear_rate;
+                let k = (0..order.len())
+                    .filter(|&a| g(order[a]).is_finite())
+                    .max_by(|&a, &b| g(order[a]).total_cmp(&g(order[b])))
+                    .unwrap_or(0);
+                order[k..].to_vec()
+            };
+            let hb = |from_lower: bool| -> Option<HerschelBulkley> {
+                let mirror = if from_lower { 1.0 } else { -1.0 };
+                let points: Vec<(f64, f64)> = from_steepest(from_lower)
+                    .iter()
+                    .map(|&i| (mirror * kept[i].shear_rate, mirror * txy[i]))
+                    .filter(|&(g, t)| g > 0.0 && t > 0.0)
+                    .collect();
+                HerschelBulkley::fit(&points)
+            };
+            let edge = |from_lower: bool| -> Option<Edge> {
+                let order = walk(from_lower);
+                let mut err = f64::NAN;
+                let ye = match spec.criterion {
+                    YieldCriterion::Velocity => {
+                        // Across the whole channel, as before the other criteria existed.
+                        let full: Vec<usize> = if from_lower {
+                            (first_inside..n).collect()
+                        } else {
+                            (0..=last_inside).rev().collect()
+                        };
+                        let v_s = if from_lower { slip_lower } else { slip_upper };
+                        let target = v_s + spec.factor * (p.velocity - v_s);
+                        let ye = crossing(&full, &|i| v[i], target)?;
+                        // ye = y_i + u·(y_j − y_i), u = (target − v_i)/(v_j − v_i): first-order propagation of
+                        // the block errors of v_i, v_j, v_s and v_c.
+                        let pos = full.iter().position(|&i| v[i] >= target)?;
+                        let (i, j) = (full[pos - 1], full[pos]);
+                        let slope = (y[j] - y[i]) / (v[j] - v[i]);
+                        let u = (target - v[i]) / (v[j] - v[i]);
+                        let e = |k: usize| kept[k].velocity[0].err;
+                        let ws = if from_lower { first_inside } else { last_inside };
+                        let target_err2 = ((1.0 - spec.factor) * e(ws)).powi(2) + (spec.factor * p.velocity_err).powi(2);
+                        err = slope.abs()
+                            * (target_err2 + ((u - 1.0) * e(i)).powi(2) + (u * e(j)).powi(2)).sqrt();
+                        ye
+                    }
+                    YieldCriterion::ShearRate => {
+                        let mirror = if from_lower { 1.0 } else { -1.0 };
+                        let g = |i: usize| mirror * kept[i].shear_rate;
+                        // From the steepest bin towards the centre (a slip zone at the wall shears little too;
+                        // NaN shear rates, of bins without two neighbours, are never the steepest).
+                        let layer = from_steepest(from_lower);
+                        let max = g(*layer.first()?);
+                        if !(max > 0.0) {
+                            return None;
+                        }
+                        // Falling below the threshold is rising through it for −γ̇.
+                        crossing(&layer, &|i| -g(i), -spec.shear_rate_fraction * max)?
+                    }
+                    YieldCriterion::Stress => {
+                        let tau_y = hb(from_lower)?.tau_y;
+                        if !(tau_y > 0.0) {
+                            return None;
+                        }
+                        // The linear τ_xy line (exact by the momentum balance) meets τ_y.
+                        let mirror = if from_lower { 1.0 } else { -1.0 };
+                        let (c0, c1) = (line.coefficients[0], line.coefficients[1]);
+                        let ye = (mirror * tau_y - c0) / c1;
+                        let (lo, hi) = if from_lower { (y_lower, p.hi) } else { (p.lo, y_upper) };
+                        if !(ye > lo && ye < hi) {
+                            return None;
+                        }
+                        ye
+                    }
+                };
                 Some(Edge {
-                    y: ye,
-                    thickness: if from_lower {
-                        ye - y_lower
-                    } else {
-                        y_upper - ye
-                    },
-                    tau_xx: at(&txx),
-                    tau_xy: mirror * at(&txy),
-                    tau_yy: at(&tyy),
+                    thickness_err: err,
+                    ..edge_at(ye, from_lower)
                 })
             };
-            (edge(true), edge(false))
+            (edge(true), edge(false), [hb(true), hb(false)])
         });
         let (layer, no_plug) = match (layer, no_plug) {
-            (Some((Some(lower), Some(upper))), None) => {
+            (Some((Some(lower), Some(upper), fits)), None) => {
                 let in_layer = |b: &Bin| b.centre <= lower.y || b.centre >= upper.y;
                 let layer_bins: Vec<&Bin> = kept.iter().filter(|b| in_layer(b)).collect();
                 let shear_rate = layer_bins.iter().map(|b| b.shear_rate.abs()).sum::<f64>()
@@ -324,9 +527,11 @@ impl Channel {
                     .fold(f64::NAN, f64::max);
                 let radius = run.colloid().map_or(f64::NAN, |c| run.species[c].radius);
                 let thickness = 0.5 * (lower.thickness + upper.thickness);
+                let thickness_err = 0.5 * (lower.thickness_err.powi(2) + upper.thickness_err.powi(2)).sqrt();
                 (
                     Some(Layer {
                         thickness,
+                        thickness_err,
                         thickness_over_sigma: thickness / radius,
                         shear_rate,
                         yield_tau_xx: 0.5 * (lower.tau_xx + upper.tau_xx),
@@ -336,13 +541,22 @@ impl Channel {
                         fluctuation_ratio: fluctuation_max.sqrt() / force_balance,
                         lower,
                         upper,
+                        criterion: spec.criterion,
+                        herschel_bulkley: fits,
                     }),
                     None,
                 )
             }
             (Some(_), None) => (
                 None,
-                Some("no shear layer: the profile never reaches the Eq. 10 velocity between a wall and the plug".into()),
+                Some(match spec.criterion {
+                    YieldCriterion::Velocity => "no shear layer: the profile never reaches the Eq. 10 velocity between a wall and the plug".into(),
+                    YieldCriterion::ShearRate => format!(
+                        "no shear layer: |γ̇| never falls below {} of its largest value between a wall and the plug",
+                        spec.shear_rate_fraction
+                    ),
+                    YieldCriterion::Stress => "no shear layer: no Herschel–Bulkley fit with a positive yield stress met by τ_xy between a wall and the plug".into(),
+                }),
             ),
             (_, reason) => (None, reason),
         };
@@ -391,6 +605,7 @@ impl Channel {
                 wall_stress,
                 momentum,
                 layer_points,
+                steady: None,
             },
             full,
         ))

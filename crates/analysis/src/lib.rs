@@ -22,6 +22,7 @@ pub mod bins;
 pub mod channel;
 pub mod fit;
 pub mod run;
+pub mod steady;
 pub mod sweep;
 pub mod table;
 

@@ -31,10 +31,12 @@ pub struct Walls {
 /// A constant body force (`[body_force]`, kind `constant`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BodyForce {
-    /// kT/r_c per particle.
+    /// kT/r_c per particle, or per unit mass where `per_mass`.
     pub force: [f64; 3],
     /// Indices of the species it acts on.
     pub species: Vec<usize>,
+    /// `per = "mass"`: particle i gets m_i·force (docs/scene-format.md).
+    pub per_mass: bool,
 }
 
 /// A run directory, opened.
@@ -140,7 +142,21 @@ impl Run {
                             .collect()
                     })
                     .unwrap_or_default();
-                Some(BodyForce { force, species })
+                let per_mass = match b.get("per").and_then(|v| v.as_str()) {
+                    None | Some("particle") => false,
+                    Some("mass") => true,
+                    Some(other) => {
+                        return Err(input(
+                            &scene_path,
+                            format!("`body_force.per` is \"{other}\", not \"particle\" or \"mass\""),
+                        ))
+                    }
+                };
+                Some(BodyForce {
+                    force,
+                    species,
+                    per_mass,
+                })
             }
             _ => None,
         };
@@ -230,7 +246,9 @@ impl Run {
     /// The x component of the body force on a particle of `species`, 0 where none acts.
     pub fn driving(&self, species: usize) -> f64 {
         match &self.body_force {
-            Some(b) if b.species.contains(&species) => b.force[0],
+            Some(b) if b.species.contains(&species) => {
+                b.force[0] * if b.per_mass { self.species[species].mass } else { 1.0 }
+            }
             _ => 0.0,
         }
     }

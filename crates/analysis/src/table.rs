@@ -18,6 +18,24 @@ fn f64_column(name: impl Into<PlSmallStr>, values: Vec<f64>) -> Column {
     Column::new(name.into(), values)
 }
 
+/// The steady-state series (`series.parquet`): one row per frame; the wall stress, which the thermo rows give
+/// between frames, in its own table (`wall_series.parquet`).
+pub fn series_frames(s: &crate::steady::Series) -> PolarsResult<(DataFrame, DataFrame)> {
+    let frames = DataFrame::new_infer_height(vec![
+        f64_column("time", s.time.clone()),
+        f64_column("plug_velocity", s.plug.clone()),
+        f64_column("colloid_plug_velocity", s.colloid_plug.clone()),
+        Column::new("overlapping_pairs".into(), s.overlaps.clone()),
+        Column::new("capped_pairs".into(), s.capped.clone()),
+        f64_column("deepest_gap", s.deepest_gap.clone()),
+    ])?;
+    let wall = DataFrame::new_infer_height(vec![
+        f64_column("time", s.wall_time.clone()),
+        f64_column("wall_stress", s.wall_stress.clone()),
+    ])?;
+    Ok((frames, wall))
+}
+
 /// The profile table: one row per bin.
 pub fn profile_frame(p: &Profile) -> PolarsResult<DataFrame> {
     let axis = ["x", "y", "z"][p.spec.axis];

@@ -412,6 +412,61 @@ fn eq10_finds_the_prescribed_shear_layer_edge() {
 }
 
 #[test]
+fn the_other_yield_criteria_find_their_own_edges() {
+    use plugflow_analysis::channel::YieldCriterion;
+    let field = Field {
+        vx: Box::new(|y, _| plug_profile((y - WALL).min(LY - WALL - y))),
+    };
+    let dir = write_run(&scratch("criteria"), &field, 2, &[]);
+    let run = Run::open(&dir).unwrap();
+    let bins = BinSpec {
+        width: 0.5,
+        from: Some(0.0),
+        ..BinSpec::default()
+    };
+    // Shear rate: γ̇ = 2 (v_c − v_s)(1 − s)/B falls to 10 % of its wall value at s = 0.9, d = D0 + 0.9 B; bin
+    // centred differences on 0.5-wide bins place it to within a bin.
+    let (c, _) = Channel::analyze(
+        &run,
+        &bins,
+        &ChannelSpec {
+            criterion: YieldCriterion::ShearRate,
+            ..ChannelSpec::default()
+        },
+    )
+    .unwrap();
+    let layer = c.layer.clone().unwrap_or_else(|| panic!("a layer by shear rate: {:?}", c.no_plug));
+    let want = D0 + 0.9 * B;
+    for edge in [&layer.lower, &layer.upper] {
+        assert!((edge.thickness - want).abs() < 0.5, "b = {}, want {want}", edge.thickness);
+    }
+    // Stress: in the layer τ_xy = τ_edge + (F n B / γ̇_wall)·γ̇, a Bingham law (n = 1) whose yield stress is τ_xy
+    // at the end of the layer, d = D0 + B.
+    let (c, _) = Channel::analyze(
+        &run,
+        &bins,
+        &ChannelSpec {
+            criterion: YieldCriterion::Stress,
+            ..ChannelSpec::default()
+        },
+    )
+    .unwrap();
+    let layer = c.layer.expect("a layer by stress");
+    let want = D0 + B;
+    let hb = layer.herschel_bulkley[0].as_ref().expect("a Herschel–Bulkley fit");
+    assert!((hb.n - 1.0).abs() < 0.15, "n = {}", hb.n);
+    assert!((hb.tau_y - tau_xy(WALL + want)).abs() < 0.05 * tau_xy(WALL), "τ_y = {}", hb.tau_y);
+    for edge in [&layer.lower, &layer.upper] {
+        assert!((edge.thickness - want).abs() < 0.5, "b = {}, want {want}", edge.thickness);
+    }
+    // The velocity criterion's edge carries an error: zero here, where the frames repeat one field exactly.
+    let (c, _) = Channel::analyze(&run, &bins, &ChannelSpec::default()).unwrap();
+    let layer = c.layer.expect("a layer");
+    assert!(layer.thickness_err.is_nan() || layer.thickness_err < 1e-6, "{}", layer.thickness_err);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_parabola_has_no_plug() {
     let dir = write_run(&scratch("parabola"), &parabola(), 2, &[]);
     let run = Run::open(&dir).unwrap();

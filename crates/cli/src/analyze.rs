@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use plugflow_analysis::channel::{Channel, ChannelSpec};
+use plugflow_analysis::channel::{Channel, ChannelSpec, YieldCriterion};
+use plugflow_analysis::steady::{Steady, SteadySpec};
 use plugflow_analysis::sweep::Sweep;
 use plugflow_analysis::{BinSpec, KineticFrame, Profile, Run, table};
 use serde::Serialize;
@@ -24,13 +25,25 @@ pub enum Stage {
         out: Option<PathBuf>,
     },
     /// The channel quantities of one run: slip, plug, shear layer (Eq. 10), wall stress, momentum balance
-    /// (channel.json, bins.*, momentum.*).
+    /// (channel.json, bins.*, momentum.*). The window starts at the detected steady state unless --from or
+    /// --window equilibration says otherwise (then steady.json and series.* are written too).
     Channel {
         run: PathBuf,
         #[command(flatten)]
         bins: BinArgs,
         #[command(flatten)]
         channel: ChannelArgs,
+        #[command(flatten)]
+        steady: SteadyArgs,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// When a channel run became steady: the plug-velocity and wall-stress series, a drift test that finds the
+    /// start of the steady window, and the colloids' overlaps there (steady.json, series.*, wall_series.*).
+    Steady {
+        run: PathBuf,
+        #[command(flatten)]
+        steady: SteadyArgs,
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -45,6 +58,8 @@ pub enum Stage {
         bins: BinArgs,
         #[command(flatten)]
         channel: ChannelArgs,
+        #[command(flatten)]
+        steady: SteadyArgs,
         #[arg(long)]
         out: PathBuf,
     },
@@ -122,6 +137,20 @@ pub struct ChannelArgs {
     /// The plug must span at least this fraction of the channel.
     #[arg(long, default_value_t = 0.25)]
     min_plug_fraction: f64,
+    /// What places the edge of the shear layer (the yield plane): Eq. 10's velocity, a shear-rate threshold,
+    /// or the yield stress of a Herschel–Bulkley fit.
+    #[arg(long, value_enum, default_value = "velocity")]
+    criterion: Criterion,
+    /// Shear-rate criterion: the layer ends where |γ̇| falls below this fraction of its largest value.
+    #[arg(long, default_value_t = 0.1)]
+    shear_rate_fraction: f64,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Criterion {
+    Velocity,
+    ShearRate,
+    Stress,
 }
 
 impl ChannelArgs {
@@ -130,7 +159,100 @@ impl ChannelArgs {
             factor: self.factor,
             plug_tolerance: self.plug_tolerance,
             min_plug_fraction: self.min_plug_fraction,
+            criterion: match self.criterion {
+                Criterion::Velocity => YieldCriterion::Velocity,
+                Criterion::ShearRate => YieldCriterion::ShearRate,
+                Criterion::Stress => YieldCriterion::Stress,
+            },
+            shear_rate_fraction: self.shear_rate_fraction,
         }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Window {
+    /// From the detected steady state (`analyze steady`).
+    Steady,
+    /// After the scene's `output.equilibration_fraction`.
+    Equilibration,
+}
+
+#[derive(Args)]
+pub struct SteadyArgs {
+    /// Where the time window starts when --from is not given.
+    #[arg(long, value_enum, default_value = "steady")]
+    window: Window,
+    /// The plug velocity is the mean v_x within this fraction of the channel height around its mid-plane.
+    #[arg(long, default_value_t = SteadySpec::default().band)]
+    steady_band: f64,
+    /// Block means per window of the drift test.
+    #[arg(long, default_value_t = SteadySpec::default().blocks)]
+    steady_blocks: usize,
+    /// Shortest window tested, as a fraction of the recorded time.
+    #[arg(long, default_value_t = SteadySpec::default().min_window)]
+    steady_min_window: f64,
+    /// A steady window's drift (its 95 % bound, relative to the mean) must not exceed this.
+    #[arg(long, default_value_t = SteadySpec::default().max_drift)]
+    steady_max_drift: f64,
+}
+
+impl SteadyArgs {
+    fn spec(&self) -> SteadySpec {
+        SteadySpec {
+            band: self.steady_band,
+            blocks: self.steady_blocks,
+            min_window: self.steady_min_window,
+            max_drift: self.steady_max_drift,
+            ..SteadySpec::default()
+        }
+    }
+}
+
+/// Finds the steady window of `run` and writes steady.json, series.* and wall_series.* into `out`.
+fn analyze_steady(run: &Run, spec: &SteadySpec, out: &Path) -> Result<Steady> {
+    let (steady, series) = Steady::analyze(run, spec)?;
+    let (mut frames, mut wall) = table::series_frames(&series)?;
+    table::write(out, "series", &mut frames)?;
+    table::write(out, "wall_series", &mut wall)?;
+    table::write_json(&out.join("steady.json"), &steady)?;
+    Ok(steady)
+}
+
+fn report_steady(s: &Steady) {
+    let Some(plug) = &s.plug else {
+        eprintln!(
+            "  steady state not tested ({}): window from {:.1} τ",
+            s.untested.as_deref().unwrap_or("no series"),
+            s.start
+        );
+        return;
+    };
+    let w = &plug.window;
+    eprintln!(
+        "  {}: window from {:.1} τ to {:.1} τ; plug velocity {:.4} ± {:.4}, drift {:+.2} % across the window (slope {:.2e} ± {:.2e} /τ)",
+        if s.steady { "steady" } else { "NOT STEADY" },
+        s.start,
+        s.end,
+        w.mean,
+        w.mean_err,
+        100.0 * w.drift,
+        w.slope,
+        w.slope_err
+    );
+    if let Some(ws) = &s.wall_stress {
+        eprintln!(
+            "  wall stress {:.4} ± {:.4} (force balance {:.4}), steady from {}",
+            ws.window.mean,
+            ws.window.mean_err,
+            s.force_balance,
+            ws.start.map_or("never".into(), |t| format!("{t:.1} τ"))
+        );
+    }
+    if let Some(o) = &s.overlaps {
+        eprintln!(
+            "  colloid overlaps: {:.2} pairs per frame ({:.4} per colloid), deepest gap {:.4} r_c",
+            o.pairs_per_frame, o.per_colloid, o.deepest
+        );
     }
 }
 
@@ -143,6 +265,8 @@ struct ChannelOptions {
     bins: BinArgs,
     #[command(flatten)]
     channel: ChannelArgs,
+    #[command(flatten)]
+    steady: SteadyArgs,
 }
 
 /// The bin and channel specs that `analyze channel ARGS` would use: one reading of the options, so that the
@@ -187,9 +311,25 @@ fn write_profile(dir: &Path, profile: &Profile, seconds: f64) -> Result<()> {
     Ok(())
 }
 
-fn analyze_channel(run: &Run, bins: &BinSpec, spec: &ChannelSpec, out: &Path) -> Result<Channel> {
+fn analyze_channel(
+    run: &Run,
+    bins: &BinSpec,
+    spec: &ChannelSpec,
+    steady: Option<&SteadySpec>,
+    out: &Path,
+) -> Result<Channel> {
     let start = Instant::now();
-    let (channel, full) = Channel::analyze(run, bins, spec)?;
+    // The default window opens at the steady state; an explicit --from wins.
+    let verdict = match (bins.from, steady) {
+        (None, Some(s)) => Some(analyze_steady(run, s, out)?),
+        _ => None,
+    };
+    let bins = &BinSpec {
+        from: verdict.as_ref().map_or(bins.from, |v| Some(v.start)),
+        ..bins.clone()
+    };
+    let (mut channel, full) = Channel::analyze(run, bins, spec)?;
+    channel.steady = verdict;
     let mut kept = full;
     if bins.skip_edges {
         kept.skip_edges()?;
@@ -201,6 +341,9 @@ fn analyze_channel(run: &Run, bins: &BinSpec, spec: &ChannelSpec, out: &Path) ->
 }
 
 fn report(c: &Channel) {
+    if let Some(s) = &c.steady {
+        report_steady(s);
+    }
     let plug = match (&c.plug, &c.no_plug) {
         (Some(p), _) => format!(
             "v_c = {:.4} ± {:.4} over {:.0} % of the channel",
@@ -257,16 +400,28 @@ pub fn run(stage: Stage) -> Result<()> {
             );
             Ok(())
         }
+        Stage::Steady { run, steady, out } => {
+            let start = Instant::now();
+            let r = Run::open(&run)?;
+            let out = out.unwrap_or_else(|| run.join("analysis"));
+            let s = analyze_steady(&r, &steady.spec(), &out)?;
+            eprintln!("{} ({:.2} s):", run.display(), start.elapsed().as_secs_f64());
+            report_steady(&s);
+            eprintln!("wrote {}", out.join("steady.json").display());
+            Ok(())
+        }
         Stage::Channel {
             run,
             bins,
             channel,
+            steady,
             out,
         } => {
             let start = Instant::now();
             let r = Run::open(&run)?;
             let out = out.unwrap_or_else(|| run.join("analysis"));
-            let c = analyze_channel(&r, &bins.spec(), &channel.spec(), &out)?;
+            let steady_spec = (steady.window == Window::Steady).then(|| steady.spec());
+            let c = analyze_channel(&r, &bins.spec(), &channel.spec(), steady_spec.as_ref(), &out)?;
             eprintln!(
                 "{} ({} frames, {:.2} s):",
                 run.display(),
@@ -281,8 +436,10 @@ pub fn run(stage: Stage) -> Result<()> {
             runs,
             bins,
             channel,
+            steady,
             out,
         } => {
+            let steady_spec = (steady.window == Window::Steady).then(|| steady.spec());
             let start = Instant::now();
             let mut channels = Vec::with_capacity(runs.len());
             // A run that cannot be analysed does not stop the others: it is listed in sweep.json and the
@@ -304,6 +461,7 @@ pub fn run(stage: Stage) -> Result<()> {
                             &r,
                             &bins.spec(),
                             &channel.spec(),
+                            steady_spec.as_ref(),
                             &out.join("runs").join(&name),
                         )
                     })

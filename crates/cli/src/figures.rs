@@ -21,7 +21,7 @@ pub struct PlannedFigure {
 }
 
 /// Every figure id, in report order, with its paper counterpart and caption.
-pub const FIGURES: [(&str, &str, &str); 17] = [
+pub const FIGURES: [(&str, &str, &str); 21] = [
     ("fig04-velocity", "Fig. 4", "Mean velocity v_x across the channel, densest suspension, planar walls, each F_D."),
     ("fig04-layer", "Fig. 4 (inset)", "Shear-layer thickness b/σ_c (Eq. 10) against the volume fraction, planar walls; one point per run."),
     ("fig05-normalised", "Fig. 5", "Normalised velocity (v − v_s)/(v_c − v_s) of the runs of Fig. 4."),
@@ -39,6 +39,10 @@ pub const FIGURES: [(&str, &str, &str); 17] = [
     ("speed-accuracy-viscosity", "(beyond the paper)", "Cost against error: reverse-Poiseuille viscosity of the fluid against the smallest Δt."),
     ("speed-accuracy-plug", "(beyond the paper)", "Cost against error: plug velocity of the developed suspension against the smallest Δt."),
     ("stability", "(beyond the paper)", "Stability map: each integrator and Δt, accurate, inaccurate (error above 5 % and 2σ) or failed, and why."),
+    ("steady-series", "(beyond the paper)", "Plug velocity against time per run; marker: the detected start of the steady window at the window's mean; dashed: that mean over the window."),
+    ("layer-force", "Fig. 4 (text)", "Shear-layer thickness b/σ_c against F_D at the figure φ, with propagated errors; the paper: ≈ 14 σ_c at every F_D."),
+    ("yield-criteria", "Table I", "Yield points (τ_xy, τ_xx) of the runs at the figure φ under each yield criterion, with the quadratic through them."),
+    ("sensitivity", "(beyond the paper)", "Plug velocity of each modelling variant at the figure φ and F_D over the common window, with errors; vertical line: the paper's value."),
 ];
 
 /// Colour of a volume fraction or a force within a figure: its rank among the values drawn.
@@ -74,8 +78,9 @@ impl<'a> Select<'a> {
         Self { plan }
     }
 
+    /// The planar runs of the baseline variant (the paper's model; other variants are the sensitivity's).
     pub fn planar(&self) -> Vec<&'a PlannedRun> {
-        self.plan.runs_of(RunKind::Study).filter(|r| r.is_planar()).collect()
+        self.plan.baseline_runs().filter(|r| r.is_planar()).collect()
     }
 
     pub fn phis(&self) -> Vec<f64> {
@@ -115,7 +120,7 @@ impl<'a> Select<'a> {
     /// run has that φ (rough walls at φ on another basis, as in the paper pipeline, whose rough channels cannot
     /// be packed to the planar φ_box), the planar run at that F_D and the figure φ stands in.
     pub fn by_walls(&self) -> Vec<&'a PlannedRun> {
-        let study: Vec<_> = self.plan.runs_of(RunKind::Study).collect();
+        let study: Vec<_> = self.plan.baseline_runs().collect();
         let Some(rough) = study.iter().find(|r| !r.is_planar()) else {
             return Vec::new();
         };
@@ -166,6 +171,40 @@ pub fn planned(plan: &Plan) -> Vec<PlannedFigure> {
                     runs.into_iter().chain([sweep.clone()]).collect()
                 }
             }
+            "steady-series" => plan
+                .runs_of(RunKind::Study)
+                .filter(|_| plan.analysis.window == "steady" && plan.analysis.from.is_none())
+                .map(channel)
+                .collect(),
+            "layer-force" => s.by_force().into_iter().map(channel).collect(),
+            "yield-criteria" => {
+                if plan.analysis.criteria.is_empty() && plan.analysis.kinetic_frames.is_empty() {
+                    Vec::new()
+                } else {
+                    let subs: Vec<String> = plan
+                        .analysis
+                        .extra()
+                        .into_iter()
+                        .map(|(n, _)| n)
+                        .filter(|n| n != "common")
+                        .collect();
+                    s.by_force()
+                        .into_iter()
+                        .flat_map(|r| {
+                            let dir = plan.analysis_dir(&r.name);
+                            std::iter::once(dir.join("channel.json"))
+                                .chain(subs.iter().map(move |n| dir.join(n).join("channel.json")))
+                        })
+                        .collect()
+                }
+            }
+            "sensitivity" => match plan.analysis.common_window {
+                Some(_) if plan.variant_runs().next().is_some() => plan
+                    .runs_of(RunKind::Study)
+                    .map(|r| plan.analysis_dir(&r.name).join("common").join("channel.json"))
+                    .collect(),
+                _ => Vec::new(),
+            },
             _ => s.scans().into_iter().map(|r| plan.run_target(r)).collect(),
         };
         if !inputs.is_empty() {
@@ -366,6 +405,7 @@ pub fn draw(plan: &Plan, id: &str) -> Result<Chart> {
             chart
         }
         "speed-accuracy-kt" | "speed-accuracy-viscosity" | "speed-accuracy-plug" | "stability" => scan::chart(plan, id)?,
+        "steady-series" | "layer-force" | "yield-criteria" | "sensitivity" => crate::study::chart(plan, id)?,
         other => anyhow::bail!("no figure {other}; the figures are {}", FIGURES.map(|f| f.0).join(", ")),
     };
     if chart.is_empty() && chart.note.is_none() {

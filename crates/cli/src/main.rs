@@ -9,6 +9,7 @@ mod figures;
 mod pipeline;
 mod report_page;
 mod scan;
+mod study;
 mod progress;
 mod rundir;
 mod session;
@@ -147,6 +148,12 @@ enum ReportAction {
         #[arg(long)]
         plan: PathBuf,
     },
+    /// Draw every figure the plan has data for, then the page: the report of a committed copy of a pipeline's
+    /// derived tables (data/paper-scale), which has no make rules of its own.
+    All {
+        #[arg(long)]
+        plan: PathBuf,
+    },
 }
 
 #[derive(Args)]
@@ -247,6 +254,19 @@ fn run(cli: Cli) -> Result<()> {
         Command::Report {
             action: ReportAction::Page { plan },
         } => report_page::write(&pipeline::Plan::load(&plan)?),
+        Command::Report {
+            action: ReportAction::All { plan },
+        } => {
+            let plan = pipeline::Plan::load(&plan)?;
+            for fig in figures::planned(&plan) {
+                if fig.inputs.iter().any(|p| !p.exists()) {
+                    continue;
+                }
+                let chart = figures::draw(&plan, fig.id).with_context(|| format!("drawing {}", fig.id))?;
+                plugflow_report::save(&chart, &plan.reports.join(fig.id))?;
+            }
+            report_page::write(&plan)
+        }
         Command::DrawProfile { dir, out } => {
             let figure = profile_figure(&dir)?;
             let written = plugflow_report::save(&figure, &out)?;

@@ -60,8 +60,21 @@ pub struct AnalysisSettings {
     pub factor: f64,
     pub plug_tolerance: f64,
     pub min_plug_fraction: f64,
+    /// Where the window starts without `from`: "steady" (the detected steady state) or "equilibration".
+    pub window: String,
+    /// The yield criterion: "velocity" (Eq. 10), "shear-rate" or "stress".
+    pub criterion: String,
+    pub shear_rate_fraction: f64,
     pub from: Option<f64>,
     pub to: Option<f64>,
+    /// Further yield criteria every study run is re-analysed with (`analysis/RUN/criterion-C/`), for the yield
+    /// surface under each (figure `yield-criteria`).
+    pub criteria: Vec<String>,
+    /// Further kinetic frames every study run is re-analysed in (`analysis/RUN/kinetic-K/`).
+    pub kinetic_frames: Vec<String>,
+    /// A window [from, to] (τ) every study run is also analysed over (`analysis/RUN/common/`), so that runs of
+    /// different lengths and variants compare over the same time (the sensitivity table).
+    pub common_window: Option<[f64; 2]>,
 }
 
 impl Default for AnalysisSettings {
@@ -74,8 +87,14 @@ impl Default for AnalysisSettings {
             factor: 0.95,
             plug_tolerance: 0.05,
             min_plug_fraction: 0.25,
+            window: "steady".into(),
+            criterion: "velocity".into(),
+            shear_rate_fraction: 0.1,
             from: None,
             to: None,
+            criteria: Vec::new(),
+            kinetic_frames: Vec::new(),
+            common_window: None,
         }
     }
 }
@@ -91,10 +110,35 @@ impl AnalysisSettings {
             format!("--factor={}", self.factor),
             format!("--plug-tolerance={}", self.plug_tolerance),
             format!("--min-plug-fraction={}", self.min_plug_fraction),
+            format!("--window={}", self.window),
+            format!("--criterion={}", self.criterion),
+            format!("--shear-rate-fraction={}", self.shear_rate_fraction),
         ];
         a.extend(self.from.map(|t| format!("--from={t}")));
         a.extend(self.to.map(|t| format!("--to={t}")));
         a
+    }
+
+    /// The re-analyses besides the main one: (sub-directory of `analysis/RUN/`, its settings).
+    pub fn extra(&self) -> Vec<(String, AnalysisSettings)> {
+        let mut out = Vec::new();
+        for c in &self.criteria {
+            out.push((format!("criterion-{c}"), AnalysisSettings { criterion: c.clone(), ..self.clone() }));
+        }
+        for k in &self.kinetic_frames {
+            out.push((format!("kinetic-{k}"), AnalysisSettings { kinetic: k.clone(), ..self.clone() }));
+        }
+        if let Some([from, to]) = self.common_window {
+            out.push((
+                "common".into(),
+                AnalysisSettings {
+                    from: Some(from),
+                    to: Some(to),
+                    ..self.clone()
+                },
+            ));
+        }
+        out
     }
 }
 
@@ -111,6 +155,9 @@ pub struct Study {
     /// Further overrides for every run of the study (`--set` keys).
     #[serde(default)]
     pub set: BTreeMap<String, toml::Value>,
+    /// A name for a modelling variant (pipelines/sensitivity.toml): its runs are named
+    /// `VARIANT-WALLS-pPHI-fFORCE` and tagged with it, so that several variants of one channel can share a plan.
+    pub variant: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -217,6 +264,9 @@ pub struct PlannedRun {
     /// Run whose final checkpoint this one starts from.
     pub initial: Option<String>,
     pub reference: String,
+    /// The study's modelling variant (`variant` of a `[[study]]`), if it names one.
+    #[serde(default)]
+    pub variant: Option<String>,
 }
 
 impl PlannedRun {
@@ -233,6 +283,7 @@ impl PlannedRun {
             dt: None,
             initial: None,
             reference: String::new(),
+            variant: None,
         }
     }
 
@@ -293,6 +344,24 @@ impl Plan {
 
     pub fn runs_of(&self, kind: RunKind) -> impl Iterator<Item = &PlannedRun> {
         self.runs.iter().filter(move |r| r.kind == kind)
+    }
+
+    /// The variant of the first study: the model the paper's figures and laws are drawn from. The other
+    /// variants are compared with it (pipelines/sensitivity.toml); a pipeline without variants has only it.
+    pub fn baseline_variant(&self) -> Option<&str> {
+        self.runs_of(RunKind::Study).next().and_then(|r| r.variant.as_deref())
+    }
+
+    /// The study runs of the baseline variant.
+    pub fn baseline_runs(&self) -> impl Iterator<Item = &PlannedRun> {
+        let base = self.baseline_variant().map(str::to_string);
+        self.runs_of(RunKind::Study).filter(move |r| r.variant.as_deref() == base.as_deref())
+    }
+
+    /// The study runs of other variants than the baseline.
+    pub fn variant_runs(&self) -> impl Iterator<Item = &PlannedRun> {
+        let base = self.baseline_variant().map(str::to_string);
+        self.runs_of(RunKind::Study).filter(move |r| r.variant.as_deref() != base.as_deref())
     }
 }
 
@@ -403,7 +472,15 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
             };
             for &phi in &study.phi {
                 for &force in &study.force {
-                    let name = format!("{walls}-p{}-f{}", scaled(phi, 100.0), scaled(force, 1000.0));
+                    let mut name = format!("{walls}-p{}-f{}", scaled(phi, 100.0), scaled(force, 1000.0));
+                    if let Some(v) = &study.variant {
+                        ensure!(
+                            !v.is_empty() && v.chars().all(|c| c.is_ascii_alphanumeric() || c == '-'),
+                            "{}: variant \"{v}\" must be letters, digits and '-' (it names run directories)",
+                            pipeline.display()
+                        );
+                        name = format!("{v}-{name}");
+                    }
                     let mut overrides = wall_overrides.clone();
                     overrides.push(format!("species.{colloid}.volume_fraction={phi}"));
                     overrides.push(format!("body_force.force=[{force}, 0.0, 0.0]"));
@@ -414,6 +491,7 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
                             phi: Some(phi),
                             force: Some(force),
                             walls: Some(walls.clone()),
+                            variant: study.variant.clone(),
                             ..PlannedRun::new(name, RunKind::Study, base.clone())
                         },
                         text,
@@ -520,7 +598,7 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
     let mut seen = std::collections::BTreeSet::new();
     for e in &out {
         if !seen.insert(e.run.name.clone()) {
-            bail!("{}: two runs are both named {}", pipeline.display(), e.run.name);
+            bail!("{}: two runs are both named {} (studies of the same channel need different `variant`s)", pipeline.display(), e.run.name);
         }
     }
     ensure!(!out.is_empty(), "{}: the pipeline has no runs", pipeline.display());
@@ -554,6 +632,15 @@ pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<
         &data.join("settings").join("channel.args"),
         &(plan.analysis.args().join("\n") + "\n"),
     )?;
+    for (name, settings) in plan.analysis.extra() {
+        // Each is parsed as `analyze channel` would, so a misspelt criterion fails here, not in make.
+        crate::analyze::channel_specs(&settings.args())
+            .with_context(|| format!("{}: [analysis] re-analysis {name}", pipeline.display()))?;
+        write_if_changed(
+            &data.join("settings").join(format!("channel-{name}.args")),
+            &(settings.args().join("\n") + "\n"),
+        )?;
+    }
     write_if_changed(&plan.plan_file(), &(serde_json::to_string_pretty(&plan)? + "\n"))?;
     write_if_changed(&data.join("pipeline.mk"), &makefile(&plan))?;
     Ok(plan)
@@ -646,9 +733,32 @@ fn makefile(plan: &Plan) -> String {
         );
         channels.push(target);
     }
+    let mut extras = Vec::new();
+    for (name, _) in plan.analysis.extra() {
+        let settings = plan.data.join("settings").join(format!("channel-{name}.args"));
+        for r in plan.runs_of(RunKind::Study) {
+            let out = plan.analysis_dir(&r.name).join(&name);
+            let target = out.join("channel.json");
+            let _ = writeln!(
+                mk,
+                "{}: {} {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'analyse {} ({name})'; mkdir -p $(@D)\n\t@$(BIN) analyze channel {} $$(cat {}) --out {} 2>{}.log || (cat {}.log; exit 1)\n",
+                target.display(),
+                plan.run_target(r).display(),
+                settings.display(),
+                r.name,
+                plan.run_dir(&r.name).display(),
+                settings.display(),
+                out.display(),
+                out.display(),
+                out.display()
+            );
+            extras.push(target);
+        }
+    }
     let sweep = plan.sweep_dir().join("sweep.json");
     if !channels.is_empty() {
-        let dirs = paths(plan.runs_of(RunKind::Study).map(|r| plan.analysis_dir(&r.name)));
+        // The laws across runs are the paper's study: the baseline variant's runs only.
+        let dirs = paths(plan.baseline_runs().map(|r| plan.analysis_dir(&r.name)));
         let _ = writeln!(
             mk,
             "{}: {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'sweep'; mkdir -p $(@D)\n\t@$(BIN) analyze sweep {dirs} --out {} 2>{}.log || (cat {}.log; exit 1)\n",
@@ -691,7 +801,13 @@ fn makefile(plan: &Plan) -> String {
         .iter()
         .cloned()
         .chain((!channels.is_empty()).then(|| sweep.clone()))
+        .chain(extras.iter().cloned())
         .chain(plan.runs_of(RunKind::Plain).map(|r| plan.run_target(r)))
+        // The committed paper-scale tables, whose sections every page carries.
+        .chain(
+            Some(Path::new(crate::report_page::PAPER_SCALE).join("plan.json"))
+                .filter(|p| p.exists() && plan.data != Path::new(crate::report_page::PAPER_SCALE)),
+        )
         .collect();
     let _ = writeln!(
         mk,
@@ -708,4 +824,65 @@ fn makefile(plan: &Plan) -> String {
         paths(plan.runs.iter().map(|r| plan.run_target(r)))
     );
     mk
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn repo() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    }
+
+    #[test]
+    fn the_sensitivity_pipeline_expands_to_its_variants_with_the_paper_model_as_baseline() {
+        let dir = std::env::temp_dir().join(format!("plugflow-plan-{}", std::process::id()));
+        let plan = plan(
+            &repo().join("pipelines/sensitivity.toml"),
+            "sensitivity",
+            &dir.join("data"),
+            &dir.join("reports"),
+        )
+        .expect("plan");
+        let names: Vec<&str> = plan.runs.iter().map(|r| r.name.as_str()).collect();
+        assert!(names.contains(&"paper-planar-p60-f080") && names.contains(&"wall-dpd-planar-p60-f120"), "{names:?}");
+        assert_eq!(plan.baseline_variant(), Some("paper"));
+        let baseline: Vec<&str> = plan.baseline_runs().map(|r| r.name.as_str()).collect();
+        assert_eq!(baseline, ["paper-planar-p60-f080", "paper-planar-p60-f100", "paper-planar-p60-f120"]);
+        assert_eq!(plan.variant_runs().count(), 6);
+        // The variants' overrides are in their scenes; the re-analyses have their settings files and rules, and
+        // the sweep reads the baseline only.
+        let scene = std::fs::read_to_string(dir.join("data/scenes/colloid-driven-planar-p60-f120.toml")).unwrap();
+        assert!(scene.contains("per = \"mass\""), "{scene}");
+        let stress = std::fs::read_to_string(dir.join("data/settings/channel-criterion-stress.args")).unwrap();
+        assert!(stress.contains("--criterion=stress"));
+        let mk = std::fs::read_to_string(dir.join("data/pipeline.mk")).unwrap();
+        assert!(mk.contains("analysis/wall-dpd-planar-p60-f120/common/channel.json:"));
+        let sweep_line = mk.lines().find(|l| l.contains("analyze sweep")).expect("a sweep rule");
+        assert!(sweep_line.contains("paper-planar-p60-f100") && !sweep_line.contains("wall-dpd"), "{sweep_line}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn two_runs_of_one_name_and_a_bad_variant_are_refused() {
+        let dir = std::env::temp_dir().join(format!("plugflow-plan-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scene = repo().join("pipelines/scenes/suspension-60.toml");
+        let study = |variant: &str| {
+            format!(
+                "[[study]]\n{variant}scene = \"{}\"\nwalls = [\"planar\"]\nphi = [0.6]\nforce = [0.12]\n",
+                scene.display()
+            )
+        };
+        for (body, expected) in [
+            (format!("title = \"t\"\n{}{}", study(""), study("")), "two runs are both named planar-p60-f120"),
+            (format!("title = \"t\"\n{}", study("variant = \"a/b\"\n")), "must be letters, digits and '-'"),
+        ] {
+            let file = dir.join("p.toml");
+            std::fs::write(&file, body).unwrap();
+            let e = plan(&file, "p", &dir.join("data"), &dir.join("reports")).unwrap_err();
+            assert!(format!("{e:#}").contains(expected), "{e:#}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

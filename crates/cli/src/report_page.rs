@@ -15,6 +15,9 @@ use crate::figures::{self, FIGURES, Select, span};
 use crate::pipeline::{Plan, PlannedRun, RunKind};
 use crate::scan;
 
+/// Where the committed derived tables of the paper-scale runs live.
+pub const PAPER_SCALE: &str = "data/paper-scale";
+
 fn json(path: &std::path::Path) -> Option<serde_json::Value> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
@@ -379,6 +382,28 @@ pub fn write(plan: &Plan) -> Result<()> {
         ],
         sections: Vec::new(),
     };
+
+    page.sections.extend(crate::study::sections(plan));
+    // The paper-scale runs committed with the repository (data/paper-scale, drawn by `make figures` beside this
+    // pipeline): their tables here, their figures on their own page.
+    let committed = std::path::Path::new(PAPER_SCALE).join("plan.json");
+    if plan.data != std::path::Path::new(PAPER_SCALE)
+        && let Ok(paper_scale) = Plan::load(&committed)
+    {
+        let mut sections = crate::study::sections(&paper_scale);
+        if let Some(first) = sections.first_mut() {
+            first.text.insert(
+                0,
+                format!(
+                    "From the committed derived tables of the paper-scale runs ({PAPER_SCALE}, from pipelines/{}.toml;                      `PIPELINE={} make figures` reruns them). Their figures: {}/index.html.",
+                    paper_scale.name,
+                    paper_scale.name,
+                    paper_scale.reports.display()
+                ),
+            );
+        }
+        page.sections.extend(sections);
+    }
 
     let trends = trends(plan, &channels);
     if !trends.is_empty() {

@@ -7,8 +7,14 @@ use plugflow_core::Particles;
 pub enum BodyForce {
     #[default]
     None,
-    /// The same force on every selected particle (MODEL.md "Driving": F_D x̂ on every fluid particle).
-    Constant { force: [f64; 3], on: Vec<bool> },
+    /// The same force on every selected particle (MODEL.md "Driving": F_D x̂ on every fluid particle), times
+    /// `scale[s]` for species `s`: 1 per particle, or the species' mass for a force per unit mass (a uniform
+    /// acceleration; on density-matched colloids that is the force ∝ volume a pressure gradient n·F_D exerts).
+    Constant {
+        force: [f64; 3],
+        on: Vec<bool>,
+        scale: Vec<f64>,
+    },
     /// Reverse Poiseuille flow (Backer, Lowe, Hoefsloot & Iedema, J. Chem. Phys. 122, 154503 (2005)):
     /// +g x̂ below y = half_height and −g x̂ above, which sets up two opposite Poiseuille flows in a fully
     /// periodic box and measures the viscosity with no walls.
@@ -31,11 +37,17 @@ impl BodyForce {
         } = p;
         match self {
             BodyForce::None => {}
-            BodyForce::Constant { force: f, on } => {
+            BodyForce::Constant {
+                force: f,
+                on,
+                scale,
+            } => {
                 for i in 0..species.len() {
-                    if on[species[i] as usize] {
+                    let s = species[i] as usize;
+                    if on[s] {
+                        // A scale of exactly 1 leaves the per-particle force bit for bit as it was.
                         for a in 0..3 {
-                            force[a][i] += f[a];
+                            force[a][i] += f[a] * scale[s];
                         }
                     }
                 }

@@ -310,13 +310,27 @@ impl PairSection {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum BodyForceSection {
-    /// The same force on every particle of the listed species.
+    /// The same force on every particle of the listed species, or (`per = "mass"`) the force per unit mass.
     Constant {
         force: [f64; 3],
         species: Vec<String>,
+        #[serde(default)]
+        per: ForcePer,
     },
     /// Reverse Poiseuille flow (Backer et al. 2005): +g x̂ for y < L_y/2, −g x̂ above, on the listed species.
     ReversePoiseuille { g: f64, species: Vec<String> },
+}
+
+/// What a constant body force is given per.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForcePer {
+    /// `force` acts on each particle alike (the paper's F_D on every fluid particle).
+    #[default]
+    Particle,
+    /// `force` is per unit mass: particle i gets m_i·force. With the fluid at m = 1 this equals `particle` for
+    /// the fluid, and a density-matched colloid gets n·V_c·F_D, the pressure-gradient force on its volume.
+    Mass,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -943,6 +957,7 @@ impl Scene {
                     BodyForceSection::Constant {
                         force,
                         species: names,
+                        per,
                     } => {
                         if force.iter().any(|f| !f.is_finite()) {
                             return Err(bad(
@@ -953,6 +968,13 @@ impl Scene {
                         BodyForce::Constant {
                             force: *force,
                             on: mask(names)?,
+                            scale: species
+                                .iter()
+                                .map(|s| match per {
+                                    ForcePer::Particle => 1.0,
+                                    ForcePer::Mass => s.mass,
+                                })
+                                .collect(),
                         }
                     }
                     BodyForceSection::ReversePoiseuille { g, species: names } => {

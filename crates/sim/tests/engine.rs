@@ -292,3 +292,38 @@ fn a_suspension_past_its_time_step_limit_stops_with_the_step_and_the_cause() {
         "the cause is named: {msg}"
     );
 }
+
+#[test]
+fn a_force_per_unit_mass_gives_each_species_its_mass_times_the_impulse() {
+    // `per = "mass"` drives the colloids with m_C·F (a pressure gradient's force on a density-matched volume):
+    // the pair forces cancel, so P_x after t is F·t·Σ_s N_s·m_s exactly; `per = "particle"` on the same species
+    // gives F·t·(N_fluid + N_colloid), and the fluid alone (the default, the paper's) F·t·N_fluid.
+    let t = |s: &Scene| s.steps as f64 * s.dt;
+    for (per, colloid_weight) in [("mass", None), ("particle", Some(1.0))] {
+        let s = suspension(&[
+            "run.steps=50",
+            "body_force.kind=constant",
+            "body_force.force=[0.05, 0, 0]",
+            "body_force.species=[\"fluid\", \"colloid\"]",
+            &format!("body_force.per=\"{per}\""),
+        ]);
+        let (nf, nc) = (s.species[0].count as f64, s.species[1].count as f64);
+        let mc = s.species[1].mass;
+        let e = run(&s, 2);
+        let expected = 0.05 * t(&s) * (nf * s.species[0].mass + nc * colloid_weight.unwrap_or(mc));
+        let p = e.thermo().momentum[0];
+        assert!((p - expected).abs() < 1e-9 * expected, "per {per}: P_x = {p} vs {expected}");
+    }
+    let bad = Scene::from_toml(
+        SUSPENSION,
+        "suspension.toml".as_ref(),
+        &[
+            "body_force.kind=constant".into(),
+            "body_force.force=[0.05, 0, 0]".into(),
+            "body_force.species=[\"fluid\"]".into(),
+            "body_force.per=\"volume\"".into(),
+        ],
+    )
+    .unwrap_err();
+    assert!(bad.to_string().contains("per"), "{bad}");
+}
