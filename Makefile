@@ -50,9 +50,14 @@ export PIPELINE PIPELINE_FILE PIPELINE_DATA PIPELINE_REPORTS
 # carries their tables.
 PAPER_SCALE := data/paper-scale
 figures: $(BIN) ## run the pipeline (PIPELINE=quick by default; PIPELINE=paper, sensitivity, validation) and write its report, with the committed paper-scale runs' report beside it
-	@start=$$(date +%s); $(MAKE) --no-print-directory -j$(JOBS) pipeline && \
-	  if [ -f $(PAPER_SCALE)/plan.json ]; then $(BIN) report all --plan $(PAPER_SCALE)/plan.json; fi && \
+	@start=$$(date +%s); $(MAKE) --no-print-directory -j$(JOBS) pipeline $(PAPER_SCALE_REPORT) && \
 	  echo "plugflow: pipeline $(PIPELINE) done in $$(( $$(date +%s) - start )) s (build excluded): $(PIPELINE_REPORTS)/report.md, $(PIPELINE_REPORTS)/index.html"
+
+# The committed paper-scale report: redrawn when its tables or the binary change.
+PAPER_SCALE_REPORT := $(if $(wildcard $(PAPER_SCALE)/plan.json),reports/paper-scale/index.html)
+reports/paper-scale/index.html: $(shell find $(PAPER_SCALE) -type f 2>/dev/null) $(BIN)
+	@echo 'draw the paper-scale report'
+	@$(BIN) report all --plan $(PAPER_SCALE)/plan.json
 
 paper-scale: $(BIN) ## copy the sensitivity pipeline's derived tables (no frames) to data/paper-scale for committing (after PIPELINE=sensitivity make figures)
 	bash pipelines/studies/paper-scale.sh data/pipelines/sensitivity $(PAPER_SCALE)
@@ -106,4 +111,4 @@ sample-run: $(BIN) ## regenerate data/sample-run, the recorded run shipped for t
 
 clean: ## remove build outputs and generated runs
 	$(CARGO) clean
-	rm -rf $(RUNS) data/pipelines data/stamps reports/bench reports/walls reports/quick reports/paper reports/validation $(PYENV)
+	rm -rf $(RUNS) data/pipelines data/stamps reports/bench reports/walls reports/quick reports/paper reports/paper-scale reports/sensitivity reports/validation $(PYENV)

@@ -453,7 +453,6 @@ impl Channel {
                 HerschelBulkley::fit(&points)
             };
             let edge = |from_lower: bool| -> Option<Edge> {
-                let order = walk(from_lower);
                 let mut err = f64::NAN;
                 let ye = match spec.criterion {
                     YieldCriterion::Velocity => {

@@ -6,8 +6,9 @@
 //! them, and the window has no significant drift when the slope is within `t_crit` standard errors of zero
 //! (Student's t at 95 %, two-sided, with blocks − 2 degrees of freedom; block means of blocks much longer than the
 //! correlation time are independent, which is what makes the residual scatter a fair error), and when the 95 %
-//! bound of that drift, (|slope| + t_crit·error)·(window)/|mean|, is at most `max_drift` (5 %): a window too short
-//! or too noisy to bound its drift does not pass for want of power. Candidate starts lie
+//! bound of that drift, (|slope| + t_crit·error)·(window)/|mean|, is at most `max_drift` (10 %): a window too
+//! short or too noisy to bound its drift does not pass for want of power. (The wall stress, whose steady value
+//! the force balance gives, is tested for its slope only.) Candidate starts lie
 //! on a grid of `candidates` points over the run. The first is the one that keeps the most uncorrelated samples,
 //! N/g with g the statistical inefficiency of the window (Chodera, J. Chem. Theory Comput. 12, 1799 (2016)): a
 //! transient inflates g more than its frames add to N, which a straight line through block means does not see
@@ -40,12 +41,15 @@ pub struct SteadySpec {
     pub candidates: usize,
     /// A window passes only if its drift is also bounded: (|slope| + t_crit·slope_err)·(window length)/|mean|
     /// at most this. Without it a short, noisy window "passes" for want of power while the flow still creeps.
+    /// 10 %: the window's mean is then within about 5 % of its end value at 95 %, which is finer than any
+    /// comparison the report draws (tens of percent between variants, a factor of four against the paper), and
+    /// what a 1 000 τ window of the paper-scale plug (slow fluctuations of ±7 % over hundreds of τ) can certify.
     #[serde(default = "default_max_drift")]
     pub max_drift: f64,
 }
 
 fn default_max_drift() -> f64 {
-    0.05
+    0.10
 }
 
 impl Default for SteadySpec {
@@ -522,8 +526,15 @@ impl Steady {
             ),
             Err(e) => return Err(e),
         };
+        // The wall stress has a known steady value, the force balance, and per-interval noise of tens of percent
+        // (instantaneous pair forces): it is tested for a significant slope only, and its mean over the window is
+        // reported beside the balance.
+        let wall_spec = SteadySpec {
+            max_drift: f64::INFINITY,
+            ..spec.clone()
+        };
         let wall_stress = match (&plug, series.wall_time.len() >= 2 * spec.blocks) {
-            (Some(_), true) => steady_start(&series.wall_time, &series.wall_stress, spec).ok(),
+            (Some(_), true) => steady_start(&series.wall_time, &series.wall_stress, &wall_spec).ok(),
             _ => None,
         };
         let fallback = match &untested {

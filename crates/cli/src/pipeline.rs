@@ -715,44 +715,32 @@ fn makefile(plan: &Plan) -> String {
     }
     let settings = plan.data.join("settings").join("channel.args");
     let mut channels = Vec::new();
-    for r in plan.runs_of(RunKind::Study) {
-        let out = plan.analysis_dir(&r.name);
+    // One `analyze channel` rule: the run's analysis into `out` with the options in `settings`.
+    let analysis_rule = |mk: &mut String, r: &PlannedRun, settings: &Path, out: &Path, label: &str| -> PathBuf {
         let target = out.join("channel.json");
         let _ = writeln!(
             mk,
-            "{}: {} {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'analyse {}'; mkdir -p $(@D)\n\t@$(BIN) analyze channel {} $$(cat {}) --out {} 2>{}.log || (cat {}.log; exit 1)\n",
+            "{}: {} {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'analyse {label}'; mkdir -p $(@D)\n\t@$(BIN) analyze channel {} $$(cat {}) --out {} 2>{}.log || (cat {}.log; exit 1)\n",
             target.display(),
             plan.run_target(r).display(),
             settings.display(),
-            r.name,
             plan.run_dir(&r.name).display(),
             settings.display(),
             out.display(),
             out.display(),
             out.display()
         );
-        channels.push(target);
+        target
+    };
+    for r in plan.runs_of(RunKind::Study) {
+        channels.push(analysis_rule(&mut mk, r, &settings, &plan.analysis_dir(&r.name), &r.name));
     }
     let mut extras = Vec::new();
     for (name, _) in plan.analysis.extra() {
         let settings = plan.data.join("settings").join(format!("channel-{name}.args"));
         for r in plan.runs_of(RunKind::Study) {
             let out = plan.analysis_dir(&r.name).join(&name);
-            let target = out.join("channel.json");
-            let _ = writeln!(
-                mk,
-                "{}: {} {} $(ANALYSIS_STAMP) | $(BIN)\n\t@echo 'analyse {} ({name})'; mkdir -p $(@D)\n\t@$(BIN) analyze channel {} $$(cat {}) --out {} 2>{}.log || (cat {}.log; exit 1)\n",
-                target.display(),
-                plan.run_target(r).display(),
-                settings.display(),
-                r.name,
-                plan.run_dir(&r.name).display(),
-                settings.display(),
-                out.display(),
-                out.display(),
-                out.display()
-            );
-            extras.push(target);
+            extras.push(analysis_rule(&mut mk, r, &settings, &out, &format!("{} ({name})", r.name)));
         }
     }
     let sweep = plan.sweep_dir().join("sweep.json");

@@ -383,19 +383,20 @@ pub fn write(plan: &Plan) -> Result<()> {
         sections: Vec::new(),
     };
 
-    page.sections.extend(crate::study::sections(plan));
+    page.sections.extend(crate::study::sections(plan, &format!("Runs of {}", plan.name)));
     // The paper-scale runs committed with the repository (data/paper-scale, drawn by `make figures` beside this
     // pipeline): their tables here, their figures on their own page.
     let committed = std::path::Path::new(PAPER_SCALE).join("plan.json");
     if plan.data != std::path::Path::new(PAPER_SCALE)
         && let Ok(paper_scale) = Plan::load(&committed)
     {
-        let mut sections = crate::study::sections(&paper_scale);
+        let mut sections = crate::study::sections(&paper_scale, "Paper scale");
         if let Some(first) = sections.first_mut() {
             first.text.insert(
                 0,
                 format!(
-                    "From the committed derived tables of the paper-scale runs ({PAPER_SCALE}, from pipelines/{}.toml;                      `PIPELINE={} make figures` reruns them). Their figures: {}/index.html.",
+                    "From the committed derived tables of the paper-scale runs ({PAPER_SCALE}, from pipelines/{}.toml; \
+                     `PIPELINE={} make figures` reruns them). Their figures: {}/index.html.",
                     paper_scale.name,
                     paper_scale.name,
                     paper_scale.reports.display()

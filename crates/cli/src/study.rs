@@ -134,13 +134,16 @@ fn variant_label(r: &PlannedRun) -> String {
     r.variant.clone().unwrap_or_else(|| "—".into())
 }
 
-/// The paper-scale sections, those whose data exist.
-pub fn sections(plan: &Plan) -> Vec<Section> {
+/// The sections whose data exist, their headings opened by `prefix` (the pipeline's own runs, or the committed
+/// paper-scale runs on another pipeline's page).
+pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
     let mut out = Vec::new();
     let runs = steady_runs(plan);
     if runs.is_empty() {
         return out;
     }
+    let force = plan.report.force.unwrap_or(0.12);
+    let phi = plan.report.phi.unwrap_or(0.60);
 
     // Steady windows, overlaps and cost.
     let mut rows = Vec::new();
@@ -173,13 +176,13 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
     // The paper's whole study: 33 channel runs of ≈ 10 000 particles, 2 000 τ at Δt = 0.005 (pipelines/paper.toml).
     let study_particle_steps = 33.0 * 10_050.0 * 400_000.0;
     out.push(Section {
-        heading: "Paper scale: steady state, colloid overlaps and cost of each run".into(),
+        heading: format!("{prefix}: steady state, colloid overlaps and cost of each run"),
         text: vec![
             "The analysis window of every run starts where its plug velocity (the mean v_x of the central fifth of the \
              channel) and its wall shear stress (the wall counters) stop drifting: the start that keeps the most \
              uncorrelated samples (Chodera 2016), or the first later one, whose window passes a drift test (a \
              straight line through 8 block means has a slope within Student's 95 % bound of zero and a 95 % drift \
-             bound under 5 %; `analyze steady`, docs/analysis.md). Drift: the line's change across the window \
+             bound under 10 %; the wall stress for its slope only; `analyze steady`, docs/analysis.md). Drift: the line's change across the window \
              relative to the mean, and its 95 % bound. Wall stress: the counters' mean over the window \
              against the force balance it must reach. Overlaps: colloid pairs closer than contact (surface gap \
              h < 0) per frame and per colloid, the deepest gap seen, and the pairs within the lubrication cap \
@@ -237,16 +240,20 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
     }
     if !t2.is_empty() {
         out.push(Section {
-            heading: "Paper scale: Table II, plane column, and the readings of τ_yy".into(),
+            heading: format!("{prefix}: Table II, plane column, and the readings of τ_yy"),
             text: vec![
-                "The paper's planar φ = 0.60 channel at its own scale (12 × 50 × 12 between the surfaces, 528 \
-                 colloids, the model of MODEL.md), analysed in the laboratory frame from the steady start with the \
-                 paper's 2σ_c bins. v_c: the plug's mean velocity with its block error; ratio: the paper's over \
-                 ours. b: the Eq. 10 layer with its propagated error (the paper: ≈ 14 σ_c at every F_D). |τ_yy| \
-                 readings averaged across the channel: the total stress, its configurational part, the colloids' \
-                 interaction classes, and the total per particle rather than per volume (the mean of LAMMPS \
-                 `stress/atom` over a bin's atoms); the paper's 18 is one of these or none."
-                    .into(),
+                format!(
+                    "The planar runs at φ = {phi:.2} of pipeline {} ({}), analysed with the kinetic stress in the {} \
+                     frame from the steady start, bins of {} r_c. v_c: the plug's mean velocity with its block error; \
+                     ratio: the paper's over ours. b: the Eq. 10 layer with its propagated error (the paper: ≈ 14 σ_c \
+                     at every F_D). |τ_yy| readings averaged across the channel: the total stress, its configurational \
+                     part, the colloids' interaction classes, and the total per particle rather than per volume (the \
+                     mean of LAMMPS `stress/atom` over a bin's atoms); the paper's 18 is one of these or none.",
+                    plan.name,
+                    plan.source.display(),
+                    if plan.analysis.kinetic == "lab" { "laboratory" } else { "relative" },
+                    plan.analysis.width
+                ),
                 format!("The reading nearest the paper's −18: {}.", nearest.join("; ")),
             ],
             tables: vec![Table {
@@ -264,8 +271,6 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
     }
 
     // Sensitivity over the common window.
-    let force = plan.report.force.unwrap_or(0.12);
-    let phi = plan.report.phi.unwrap_or(0.60);
     let at: Vec<&PlannedRun> = plan
         .runs_of(RunKind::Study)
         .filter(|r| r.force.is_some_and(|x| (x - force).abs() < 1e-9) && r.phi.is_some_and(|x| (x - phi).abs() < 1e-9))
@@ -277,9 +282,18 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
         let bp = b.plug.as_ref();
         let (bv, be) = bp.map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
         let mut rows = Vec::new();
+        let mut fastest: Option<(String, f64)> = None;
+        let seed_spread = common
+            .iter()
+            .find(|(r, _)| r.variant.as_deref().is_some_and(|v| v.starts_with("seed")))
+            .and_then(|(_, c)| c.plug.as_ref())
+            .map(|p| difference(p.velocity, p.velocity_err, bv, be));
         for (r, c) in &common {
             let (v, e) = c.plug.as_ref().map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
             let d = difference(v, e, bv, be);
+            if v.is_finite() && fastest.as_ref().is_none_or(|f| v > f.1) {
+                fastest = Some((variant_label(r), v));
+            }
             let bins = table::read_columns(&plan.analysis_dir(&r.name).join("common").join("bins.parquet")).ok();
             let readings = bins.as_ref().and_then(TauYyReadings::from_bins).unwrap_or_default();
             rows.push(vec![
@@ -295,7 +309,7 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
             ]);
         }
         out.push(Section {
-            heading: format!("Paper scale: what each modelling choice costs (φ = {phi:.2}, F_D = {force})"),
+            heading: format!("{prefix}: what each modelling choice costs (φ = {phi:.2}, F_D = {force})"),
             text: vec![
                 "Each variant of pipelines/sensitivity.toml flips one choice of the paper's model; all are analysed \
                  over the same window (the `common_window` of the pipeline), so runs of different lengths compare at \
@@ -303,6 +317,32 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
                  seed's Δ is the run-to-run spread a real effect must beat. paper/ours: the paper's 22.7 over the \
                  variant's v_c, the gap that variant leaves."
                     .into(),
+                {
+                    // The overlaps over the baseline's own steady window (the common-window analysis has none).
+                    let overlaps = base
+                        .and_then(|(r, _)| channel(plan, r, None))
+                        .and_then(|c| c.steady?.overlaps)
+                        .unwrap_or_default();
+                    format!(
+                        "Seed-to-seed spread of v_c: {}. The fastest variant, {}, leaves the paper {}× faster. At every \
+                         variant the colloids overlap in the dynamics (the paper's model: {} pairs with h < 0 per frame, {} \
+                         per colloid, down to h = {} r_c, against 2R = 2.5): the double layer F0·exp(−κh) with F0 = 25 is a \
+                         soft core that the solvent's pressure (≈ 24 kT/r_c³, held out of the colloids' DPD shells) \
+                         overcomes, so the suspension is denser in contacts than the paper's \"hard-sphere model\" — the most \
+                         likely remaining cause of a plug slower than the paper's, and not one a scene can flip without \
+                         leaving the paper's stated parameters.",
+                        seed_spread.map_or("no second seed analysed".into(), |d| format!(
+                            "{} % ({} σ)",
+                            f(100.0 * d.relative, 1),
+                            f(d.sigmas, 1)
+                        )),
+                        fastest.as_ref().map_or("—".into(), |f| f.0.clone()),
+                        fastest.as_ref().map_or("—".into(), |f| self::f(paper::TABLE_II_PLUG_VELOCITY[2][0] / f.1, 2)),
+                        f(overlaps.pairs_per_frame, 0),
+                        f(overlaps.per_colloid, 1),
+                        f(overlaps.deepest, 2)
+                    )
+                },
             ],
             tables: vec![Table {
                 caption: String::new(),
@@ -352,7 +392,7 @@ pub fn sections(plan: &Plan) -> Vec<Section> {
     if !series.is_empty() {
         let published = paper::YIELD_SURFACES[0];
         out.push(Section {
-            heading: format!("Paper scale: Table I at φ = {phi:.2} under each yield criterion"),
+            heading: format!("{prefix}: Table I at φ = {phi:.2} under each yield criterion"),
             text: vec![format!(
                 "The yield points (τ_xy, τ_xx) at the layer edges of the planar runs at φ = {phi:.2}, one per F_D, and \
                  the quadratic through them (with three runs it interpolates), under each criterion the analysis \
