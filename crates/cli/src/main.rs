@@ -258,12 +258,18 @@ fn run(cli: Cli) -> Result<()> {
             action: ReportAction::All { plan },
         } => {
             let plan = pipeline::Plan::load(&plan)?;
+            // A committed copy holds what its runs gave: a figure with none of its inputs is left out, one that
+            // cannot be drawn from what there is is named, and the others are drawn.
             for fig in figures::planned(&plan) {
-                if fig.inputs.iter().any(|p| !p.exists()) {
+                if !fig.inputs.iter().any(|p| p.exists()) {
                     continue;
                 }
-                let chart = figures::draw(&plan, fig.id).with_context(|| format!("drawing {}", fig.id))?;
-                plugflow_report::save(&chart, &plan.reports.join(fig.id))?;
+                match figures::draw(&plan, fig.id) {
+                    Ok(chart) => {
+                        plugflow_report::save(&chart, &plan.reports.join(fig.id))?;
+                    }
+                    Err(e) => eprintln!("warning: figure {} not drawn: {e:#}", fig.id),
+                }
             }
             report_page::write(&plan)
         }

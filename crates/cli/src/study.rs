@@ -168,6 +168,21 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
             f(o.per_colloid, 2),
             f(o.deepest, 3),
             f(o.capped_per_frame, 1),
+            {
+                // Peculiar temperatures of the run (relative to the local flow), from summary.json.
+                let kt = |name: &str| -> Option<f64> {
+                    summary
+                        .as_ref()?
+                        .get("species")?
+                        .as_array()?
+                        .iter()
+                        .find(|s| s.get("name").and_then(|n| n.as_str()) == Some(name))?
+                        .get("temperature")?
+                        .get("mean")?
+                        .as_f64()
+                };
+                format!("{} / {}", kt("fluid").map_or("—".into(), |v| f(v, 3)), kt("colloid").map_or("—".into(), |v| f(v, 3)))
+            },
             get("wall_seconds").map_or("—".into(), |v| f(v, 0)),
             get("particle_steps_per_second").map_or("—".into(), |v| format!("{v:.3e}")),
         ]);
@@ -187,7 +202,8 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
              against the force balance it must reach. Overlaps: colloid pairs closer than contact (surface gap \
              h < 0) per frame and per colloid, the deepest gap seen, and the pairs within the lubrication cap \
              (0 ≤ h < ξ_min = 0.01): the double layer F0·exp(−κh) is soft, the solvent presses colloids into each \
-             other, and the paper calls its suspension hard-sphere."
+             other, and the paper calls its suspension hard-sphere. kT: each species' temperature relative to the \
+             local flow (0.5 r_c slabs) over the whole run, from summary.json; shear within a slab counts as heat."
                 .into(),
             format!(
                 "Cost: {} particle-steps/s per run on one thread with a second run beside it (mean of the runs \
@@ -201,7 +217,8 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
             caption: String::new(),
             header: [
                 "run", "window τ", "steady", "plug v (series)", "drift %", "τ_w counters / balance",
-                "overlaps /frame", "per colloid", "deepest h", "capped /frame", "wall s", "particle-steps/s",
+                "overlaps /frame", "per colloid", "deepest h", "capped /frame", "kT fluid / colloid", "wall s",
+                "particle-steps/s",
             ]
             .map(String::from)
             .to_vec(),
@@ -346,10 +363,23 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
             ],
             tables: vec![Table {
                 caption: String::new(),
+                rows: {
+                    // Variants without an analysis over the window say why: a run that stopped (its error.txt),
+                    // or one too short for the window.
+                    let mut rows = rows;
+                    for r in at.iter().filter(|r| !common.iter().any(|(c, _)| c.name == r.name)) {
+                        let error = std::fs::read_to_string(plan.run_dir(&r.name).join("error.txt")).ok();
+                        let why = match error {
+                            Some(e) => format!("failed: {}", e.lines().next().unwrap_or("").trim()),
+                            None => "not analysed over the window (the run is shorter, or missing)".into(),
+                        };
+                        rows.push(vec![variant_label(r), why]);
+                    }
+                    rows
+                },
                 header: ["variant", "window τ", "v_c", "Δ v_c", "paper/ours", "v_s", "b/σ_c", "τ_yy total", "τ_yy colloid classes"]
                     .map(String::from)
                     .to_vec(),
-                rows,
             }],
             figures: Vec::new(),
         });
