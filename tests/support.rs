@@ -47,7 +47,13 @@ pub struct Reference {
 
 /// The LAMMPS reference for the standard fluid at time step `dt` (see data/reference/README.md).
 pub fn lammps_reference(dt: f64) -> Reference {
-    let path = repo().join("data/reference/lammps-fluid.json");
+    lammps_reference_in("lammps-fluid.json", dt)
+}
+
+/// The reference at time step `dt` from `data/reference/<file>` (`lammps-fluid.json`: fix nve;
+/// `lammps-shardlow.json`: fix shardlow + nve).
+pub fn lammps_reference_in(file: &str, dt: f64) -> Reference {
+    let path = repo().join("data/reference").join(file);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let json: serde_json::Value = serde_json::from_str(&text).expect("reference JSON");
     let runs = json["runs"].as_array().expect("runs");

@@ -41,6 +41,9 @@ grep -q '^failed' "$work/data/runs/scan-suspension-velocity-verlet-dt0.05/outcom
 grep -q 'ran away' "$work/data/runs/scan-suspension-velocity-verlet-dt0.05/error.txt" \
   || fail "the failed scan run's error.txt does not name the instability"
 grep -q 'failed' "$work/reports/speed-accuracy.csv" || fail "speed-accuracy.csv lists no failed run"
+# The splitting integrator solves the lubrication friction exactly: the Δt that blows up velocity Verlet runs.
+grep -qx 'ok' "$work/data/runs/scan-suspension-shardlow-splitting-dt0.05/outcome" \
+  || fail "the splitting integrator did not run the Δt = 0.05 suspension: $(cat "$work/data/runs/scan-suspension-shardlow-splitting-dt0.05/error.txt" 2>/dev/null)"
 echo "pipeline check: $count figures, report, sweep and scans written"
 
 dry() { make --no-print-directory -n figures "${vars[@]}" 2>&1; }
@@ -58,7 +61,9 @@ if grep -qE 'plugflow (simulate|analyze)' <<<"$out"; then echo "$out"; fail "a n
 echo changed > "$work/stamps/engine"
 out=$(dry)
 sims=$(grep -c 'plugflow simulate' <<<"$out" || true)
-(( sims == 10 )) || { echo "$out"; fail "a changed engine should rerun all 10 simulations, make would run $sims"; }
+# Every run of the plan: the studies and plain runs, and the scans (two integrators × their Δt values).
+planned=$(python3 -c 'import json, sys; print(len(json.load(open(sys.argv[1]))["runs"]))' "$plan")
+(( sims == planned )) || { echo "$out"; fail "a changed engine should rerun all $planned simulations, make would run $sims"; }
 make --no-print-directory figures "${vars[@]}" > "$work/make.log" 2>&1 || { cat "$work/make.log"; fail "make figures after the engine change"; }
 echo "pipeline check: a new binary redraws only figures; a changed engine reruns all $sims simulations"
 

@@ -7,7 +7,7 @@
 //! 1.0282 ± 0.0003 at Δt = 0.04. Groot & Warren's λ = 0.65 cancels most of it.
 
 use plugflow_sim::run::RunSummary;
-use plugflow_validation::{Reference, lammps_reference, run, scene};
+use plugflow_validation::{Reference, lammps_reference, lammps_reference_in, run, scene};
 
 fn report(label: &str, r: &RunSummary, lammps: Option<&Reference>) {
     eprint!(
@@ -100,4 +100,34 @@ fn groot_warren_lambda_0_65_holds_kt_within_half_a_percent_at_dt_0_01() {
         "kT = {} is not within 0.5 % of 1",
         r.temperature_mean
     );
+}
+
+/// The splitting integrator against its peer: LAMMPS `fix shardlow` + `fix nve` (`pair_style dpd/fdt`, the same
+/// fluid and box, three seeds, `data/reference/lammps-shardlow.json`) at Δt = 0.05, where both schemes hold the
+/// temperature 1.4 % high (velocity Verlet: +4.2 %). Both are Shardlow's S1 splitting (LAMMPS sweeps before the
+/// Verlet step, we after; LAMMPS's pair update is Shardlow's, ours the exact one), so kT must agree within three
+/// combined standard errors (ours ≈ 6e-4 over 50 τ of 21 600 particles, LAMMPS's 8e-4) and the pressure within
+/// 0.2 % (LAMMPS's seeds agree to 0.01 %; velocity Verlet's pressure is 1 % higher here, so a friction left in
+/// the force pass or a missing virial term would show).
+#[test]
+fn the_splitting_integrator_matches_lammps_fix_shardlow_at_dt_0_05() {
+    let s = scene(
+        "fluid.toml",
+        &["integrator={ kind = \"shardlow\" }", "run.dt=0.05", "run.steps=1200"],
+    );
+    let r = run(&s);
+    let lammps = lammps_reference_in("lammps-shardlow.json", 0.05);
+    report("splitting, Δt = 0.05", &r, Some(&lammps));
+    assert!(r.temperature_stderr < 1.5e-3, "run too short: kT stderr {}", r.temperature_stderr);
+    let sigma = (r.temperature_stderr.powi(2) + lammps.temperature_stderr.powi(2)).sqrt();
+    let diff = (r.temperature_mean - lammps.temperature).abs();
+    assert!(
+        diff < 3.0 * sigma,
+        "kT = {} vs LAMMPS fix shardlow {}: {diff:.5} apart, more than 3σ = {:.5}",
+        r.temperature_mean,
+        lammps.temperature,
+        3.0 * sigma
+    );
+    let rel = (r.pressure_mean - lammps.pressure).abs() / lammps.pressure;
+    assert!(rel < 0.002, "p = {} vs LAMMPS {}: {:.3} % apart", r.pressure_mean, lammps.pressure, 100.0 * rel);
 }

@@ -21,6 +21,7 @@
 pub mod bins;
 pub mod channel;
 pub mod fit;
+pub mod fluid;
 pub mod run;
 pub mod steady;
 pub mod sweep;

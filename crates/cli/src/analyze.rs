@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use plugflow_analysis::channel::{Channel, ChannelSpec, YieldCriterion};
+use plugflow_analysis::fluid::{Fluid, FluidSpec};
 use plugflow_analysis::steady::{Steady, SteadySpec};
 use plugflow_analysis::sweep::Sweep;
 use plugflow_analysis::{BinSpec, KineticFrame, Profile, Run, table};
@@ -44,6 +45,24 @@ pub enum Stage {
         run: PathBuf,
         #[command(flatten)]
         steady: SteadyArgs,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The equilibrium structure and dynamics of a periodic one-species fluid: g(r), configurational
+    /// temperature, self-diffusion (fluid.json, rdf.csv): the time-step chart's fluid observables.
+    Fluid {
+        run: PathBuf,
+        /// Width of the g(r) bins (r_c).
+        #[arg(long, default_value_t = FluidSpec::default().bin)]
+        bin: f64,
+        /// Largest r of g(r) (r_c).
+        #[arg(long, default_value_t = FluidSpec::default().r_max)]
+        r_max: f64,
+        /// Leave out the frames before this time, τ (default: the scene's equilibration fraction).
+        #[arg(long)]
+        from: Option<f64>,
+        #[arg(long, default_value_t = FluidSpec::default().blocks)]
+        blocks: usize,
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -397,6 +416,33 @@ pub fn run(stage: Stage) -> Result<()> {
                 profile.window.1,
                 start.elapsed().as_secs_f64(),
                 out.join("bins.parquet").display()
+            );
+            Ok(())
+        }
+        Stage::Fluid { run, bin, r_max, from, blocks, out } => {
+            let start = Instant::now();
+            let r = Run::open(&run)?;
+            let out = out.unwrap_or_else(|| run.join("analysis"));
+            let f = Fluid::analyze(&r, &FluidSpec { bin, r_max, from, blocks })?;
+            std::fs::create_dir_all(&out)?;
+            let mut csv = String::from("r,g,g_err\n");
+            for b in &f.rdf {
+                csv.push_str(&format!("{},{},{}\n", b.r, b.g, b.err));
+            }
+            crate::rundir::write_atomic(&out.join("rdf.csv"), csv.as_bytes())?;
+            crate::rundir::write_atomic(&out.join("fluid.json"), serde_json::to_string_pretty(&f)?.as_bytes())?;
+            eprintln!(
+                "{} ({} frames, τ ∈ [{}, {}], {:.2} s): kT_conf = {:.4} ± {:.4}, D = {:.4} ± {:.4}; wrote {}",
+                run.display(),
+                f.frames,
+                f.window.0,
+                f.window.1,
+                start.elapsed().as_secs_f64(),
+                f.kt_configurational.mean,
+                f.kt_configurational.err,
+                f.diffusion.mean,
+                f.diffusion.err,
+                out.join("fluid.json").display()
             );
             Ok(())
         }

@@ -21,7 +21,7 @@ pub struct PlannedFigure {
 }
 
 /// Every figure id, in report order, with its paper counterpart and caption.
-pub const FIGURES: [(&str, &str, &str); 21] = [
+pub const FIGURES: [(&str, &str, &str); 26] = [
     ("fig04-velocity", "Fig. 4", "Mean velocity v_x across the channel, densest suspension, planar walls, each F_D."),
     ("fig04-layer", "Fig. 4 (inset)", "Shear-layer thickness b/σ_c (Eq. 10) against the volume fraction, planar walls; one point per run."),
     ("fig05-normalised", "Fig. 5", "Normalised velocity (v − v_s)/(v_c − v_s) of the runs of Fig. 4."),
@@ -43,6 +43,11 @@ pub const FIGURES: [(&str, &str, &str); 21] = [
     ("layer-force", "Fig. 4 (text)", "Shear-layer thickness b/σ_c against F_D at the figure φ, with propagated errors; the paper: ≈ 14 σ_c at every F_D."),
     ("yield-criteria", "Table I", "Yield points (τ_xy, τ_xx) of the runs at the figure φ under each yield criterion, with the quadratic through them."),
     ("sensitivity", "(beyond the paper)", "Plug velocity of each modelling variant at the figure φ and F_D over the common window, with errors; vertical line: the paper's value."),
+    ("timestep-temperature", "(beyond the paper)", "Equilibrium fluid: kinetic and configurational temperature error against Δt per integrator (log scale), with LAMMPS's velocity Verlet and fix shardlow."),
+    ("timestep-structure", "(beyond the paper)", "Equilibrium fluid: largest g(r) deviation, self-diffusion and pressure against the smallest-Δt run, per integrator (log scale)."),
+    ("timestep-suspension", "(beyond the paper)", "The paper's φ = 0.60 suspension continued at each Δt: plug velocity against the Δt = 0.0025 reference, per integrator."),
+    ("timestep-suspension-kt", "(beyond the paper)", "The same runs: peculiar temperatures of the colloids and of the fluid against Δt."),
+    ("timestep-cost", "(beyond the paper)", "The same runs: CPU seconds per τ against the plug velocity's error (the cost at equal accuracy)."),
 ];
 
 /// Colour of a volume fraction or a force within a figure: its rank among the values drawn.
@@ -205,6 +210,7 @@ pub fn planned(plan: &Plan) -> Vec<PlannedFigure> {
                     .collect(),
                 _ => Vec::new(),
             },
+            id if id.starts_with("timestep-") => crate::timestep::inputs(),
             _ => s.scans().into_iter().map(|r| plan.run_target(r)).collect(),
         };
         if !inputs.is_empty() {
@@ -406,6 +412,7 @@ pub fn draw(plan: &Plan, id: &str) -> Result<Chart> {
         }
         "speed-accuracy-kt" | "speed-accuracy-viscosity" | "speed-accuracy-plug" | "stability" => scan::chart(plan, id)?,
         "steady-series" | "layer-force" | "yield-criteria" | "sensitivity" => crate::study::chart(plan, id)?,
+        id if id.starts_with("timestep-") => crate::timestep::chart(id)?,
         other => anyhow::bail!("no figure {other}; the figures are {}", FIGURES.map(|f| f.0).join(", ")),
     };
     if chart.is_empty() && chart.note.is_none() {

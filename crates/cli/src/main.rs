@@ -9,6 +9,7 @@ mod figures;
 mod pipeline;
 mod report_page;
 mod scan;
+mod timestep;
 mod study;
 mod progress;
 mod rundir;

@@ -193,7 +193,37 @@ pub struct SpeedAccuracy {
 #[serde(deny_unknown_fields)]
 pub struct IntegratorChoice {
     pub name: String,
-    pub lambda: f64,
+    /// `groot-warren` (the default, with `lambda`) or `shardlow` (the splitting integrator, no parameter).
+    #[serde(default = "groot_warren")]
+    pub kind: String,
+    #[serde(default)]
+    pub lambda: Option<f64>,
+}
+
+fn groot_warren() -> String {
+    "groot-warren".into()
+}
+
+impl IntegratorChoice {
+    /// The scene overrides that select this integrator: the whole `[integrator]` table, so that a scene's own
+    /// keys (a λ, say) do not outlive the switch to a kind without them.
+    pub fn overrides(&self) -> Result<Vec<String>> {
+        match (self.kind.as_str(), self.lambda) {
+            ("groot-warren", Some(l)) => Ok(vec![format!("integrator={{ kind = \"groot-warren\", lambda = {l} }}")]),
+            ("shardlow", None) => Ok(vec!["integrator={ kind = \"shardlow\" }".into()]),
+            ("groot-warren", None) => anyhow::bail!("integrator {}: groot-warren needs a lambda", self.name),
+            ("shardlow", Some(_)) => anyhow::bail!("integrator {}: shardlow takes no lambda", self.name),
+            (k, _) => anyhow::bail!("integrator {}: unknown kind {k} (groot-warren or shardlow)", self.name),
+        }
+    }
+
+    /// How the scan's legend names it.
+    pub fn label(&self) -> String {
+        match self.lambda {
+            Some(l) => format!("{} (λ = {l})", self.name),
+            None => self.name.clone(),
+        }
+    }
 }
 
 /// A reverse-Poiseuille fluid run per Δt: kT and viscosity.
@@ -523,12 +553,8 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
                 for &dt in &fluid.dts {
                     let name = format!("scan-fluid-{slug}-dt{dt}");
                     let steps = (fluid.time / dt).round() as u64;
-                    let mut overrides = vec![
-                        format!("run.dt={dt}"),
-                        format!("run.steps={steps}"),
-                        "integrator.kind=groot-warren".into(),
-                        format!("integrator.lambda={}", integ.lambda),
-                    ];
+                    let mut overrides = vec![format!("run.dt={dt}"), format!("run.steps={steps}")];
+                    overrides.extend(integ.overrides()?);
                     overrides.extend(set_overrides(&fluid.set));
                     let text = expand_scene(&base, &overrides, &name, pipeline)?;
                     out.push(Expanded {
@@ -558,18 +584,17 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
                     let name = format!("scan-suspension-{slug}-dt{dt}");
                     let steps = (susp.time / dt).round() as u64;
                     let frame = ((1.0 / susp.frames_per_tau) / dt).round().max(1.0) as u64;
-                    let overrides = vec![
+                    let mut overrides = integ.overrides()?;
+                    overrides.extend([
                         format!("run.dt={dt}"),
                         format!("run.steps={steps}"),
-                        "integrator.kind=groot-warren".into(),
-                        format!("integrator.lambda={}", integ.lambda),
                         format!("output.frame_interval={frame}"),
                         // Only the velocity is measured: frames of instantaneous stress, whatever the study used.
                         "output.stress_samples=1".into(),
                         format!("output.thermo_interval={frame}"),
                         format!("output.checkpoint_interval={}", steps.max(1)),
                         "output.equilibration_fraction=0.0".into(),
-                    ];
+                    ]);
                     // The base is the scene the `from` run was made of, as generated.
                     let base = PathBuf::from(format!("<run {}>", from.name));
                     let source_text = out

@@ -384,6 +384,7 @@ pub fn write(plan: &Plan) -> Result<()> {
     };
 
     page.sections.extend(crate::study::sections(plan, &format!("Runs of {}", plan.name)));
+    page.sections.extend(crate::timestep::sections());
     // The paper-scale runs committed with the repository (data/paper-scale, drawn by `make figures` beside this
     // pipeline): their tables here, their figures on their own page.
     let committed = std::path::Path::new(PAPER_SCALE).join("plan.json");

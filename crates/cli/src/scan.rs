@@ -226,7 +226,7 @@ fn cost_chart(plan: &Plan, rows: &[ScanRow], system: &str, pick: fn(&ScanRow) ->
             .unzip();
         let dts: Vec<String> = sel.iter().map(|r| format!("{}", r.dt)).collect();
         chart.series.push(
-            Series::new(format!("{} (λ = {}), Δt = {}", integ.name, integ.lambda, dts.join(", ")), points, Style::LinePoints, k)
+            Series::new(format!("{}, Δt = {}", integ.label(), dts.join(", ")), points, Style::LinePoints, k)
                 .with_errors(errors),
         );
     }

@@ -7,6 +7,7 @@
 
 use plugflow_core::{PairSlots, Particles};
 
+use crate::friction::PairFriction;
 use crate::{PairNoise, SlotForces};
 use crate::pair::{DoubleLayer, Lubrication};
 
@@ -80,6 +81,24 @@ impl ContactTable {
     /// The centre-to-centre range of what acts between a and b (0 for nothing).
     pub fn range(&self, a: usize, b: usize) -> f64 {
         self.entry(a, b).map_or(0.0, |e| e.offset + e.reach())
+    }
+
+    /// The same table without lubrication: what the contact kernel computes under the splitting integrator,
+    /// whose friction step applies the lubrication ([`ContactTable::friction`]).
+    pub fn conservative(&self) -> Self {
+        let mut t = self.clone();
+        t.entries.iter_mut().flatten().for_each(|e| e.lubrication = None);
+        t
+    }
+
+    /// The lubrication friction between species `a` and `b` at squared centre distance `r2` (None beyond its
+    /// activation gap or where none is declared).
+    #[inline]
+    pub fn friction(&self, a: usize, b: usize, r2: f64) -> Option<PairFriction> {
+        let e = self.entry(a, b)?;
+        let lub = e.lubrication?;
+        let zeta = lub.friction(r2.sqrt() - e.offset);
+        (zeta > 0.0).then_some(PairFriction { zeta, kt: 0.5 * lub.two_kt })
     }
 
     pub fn is_empty(&self) -> bool {

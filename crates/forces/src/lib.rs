@@ -11,10 +11,13 @@
 //!   computes each pair once and stores its force in the pair's slot; a gather pass sums, for every particle, the
 //!   slots of its row minus the slots where it is the neighbour. Each particle's sum has a fixed order, so the
 //!   forces are bit-identical for any number of threads.
+//! - [`friction`]: the friction half of the splitting integrator: each pair's friction and noise solved exactly,
+//!   pair after pair, on the velocities (the other half is the conservative forces of the kernels above).
 //! - [`contact`]: the colloid–colloid kernel (double layer and lubrication) over the pairs of finite-size
 //!   particles, with its own small table; its result is gathered by the same code.
 
 pub mod contact;
+pub mod friction;
 pub mod noise;
 pub mod pair;
 mod pairwise;

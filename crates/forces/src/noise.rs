@@ -61,6 +61,18 @@ impl PairNoise {
     pub fn theta(&self, a: u32, b: u32) -> f64 {
         self.theta_of(Self::counter(a, b))
     }
+
+    /// A standard normal number for the unordered pair {a, b} (Box–Muller on the pair's 64 bits, 32 for the
+    /// radius and 32 for the angle, so |g| < 6.7): for the exact friction updates of the splitting integrator,
+    /// where a uniform number would be drawn as the pair's whole new relative velocity.
+    #[inline(always)]
+    pub fn gaussian(&self, a: u32, b: u32) -> f64 {
+        const INV_2_32: f64 = 1.0 / 4_294_967_296.0;
+        let bits = self.bits_of(Self::counter(a, b));
+        let u1 = ((bits >> 32) as f64 + 0.5) * INV_2_32;
+        let u2 = (bits & 0xffff_ffff) as f64 * INV_2_32;
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
 }
 
 #[cfg(test)]
@@ -83,6 +95,27 @@ mod tests {
         // Pins the generator: a change here changes every trajectory, and must be deliberate.
         let t = PairNoise::for_step(4928459, 1000).theta(17, 4242);
         assert_eq!(t, GOLDEN_THETA);
+    }
+
+    #[test]
+    fn the_gaussian_numbers_have_the_moments_of_a_standard_normal() {
+        // 10^6 samples: standard errors 1e-3 (mean), 1.4e-3 (variance), 2.4e-3 (skewness E g³), 7e-3 (E g⁴ = 3).
+        let n0 = PairNoise::for_step(9, 3);
+        let samples = 1_000_000u32;
+        let (mut s1, mut s2, mut s3, mut s4) = (0.0, 0.0, 0.0, 0.0);
+        for k in 0..samples {
+            let g = n0.gaussian(k % 1000, 1000 + k / 1000);
+            assert_eq!(g, n0.gaussian(1000 + k / 1000, k % 1000));
+            s1 += g;
+            s2 += g * g;
+            s3 += g * g * g;
+            s4 += g * g * g * g;
+        }
+        let n = samples as f64;
+        assert!((s1 / n).abs() < 5e-3, "mean {}", s1 / n);
+        assert!((s2 / n - 1.0).abs() < 7e-3, "variance {}", s2 / n);
+        assert!((s3 / n).abs() < 1.2e-2, "third moment {}", s3 / n);
+        assert!((s4 / n - 3.0).abs() < 3.5e-2, "fourth moment {}", s4 / n);
     }
 
     #[test]

@@ -1,3 +1,4 @@
+use crate::friction::PairFriction;
 use crate::pair::Dpd;
 
 /// What acts between one ordered pair of species: the DPD interaction, and the centre-to-centre offset
@@ -87,6 +88,34 @@ impl PairTable {
         } else {
             None
         }
+    }
+
+    /// The same table with the dissipative and random parts of every interaction removed: what the force kernel
+    /// computes under the splitting integrator, whose friction step does the rest ([`PairTable::friction`]).
+    pub fn conservative(&self) -> Self {
+        let strip = |e: &mut PairEntry| {
+            e.dpd.gamma = 0.0;
+            e.dpd.sigma = 0.0;
+        };
+        let mut t = self.clone();
+        t.entries.iter_mut().flatten().for_each(strip);
+        t.dense.iter_mut().for_each(strip);
+        t
+    }
+
+    /// The DPD friction between species `a` and `b` at squared centre distance `r2`: ζ = γ·w(s)², kT = σ²/(2γ);
+    /// None out of range or where nothing is declared.
+    #[inline]
+    pub fn friction(&self, a: usize, b: usize, r2: f64) -> Option<PairFriction> {
+        let e = self.entries[a * self.species + b]?;
+        if r2 >= e.range2 || e.dpd.gamma <= 0.0 {
+            return None;
+        }
+        let w = 1.0 - (r2.sqrt() - e.offset) * e.dpd.inv_cutoff;
+        Some(PairFriction {
+            zeta: e.dpd.gamma * w * w,
+            kt: e.dpd.sigma * e.dpd.sigma / (2.0 * e.dpd.gamma),
+        })
     }
 
     /// The largest centre-to-centre range of any declared interaction: the neighbour list's cutoff.

@@ -1,5 +1,6 @@
 use plugflow_core::{NeighborList, Particles, SimBox};
 use plugflow_forces::contact::{ContactTable, compute_contacts};
+use plugflow_forces::friction::{FrictionSweep, Noise};
 use plugflow_forces::{Gather, PairForces, PairNoise, PairTable, SlotForces};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
@@ -50,6 +51,9 @@ pub struct Engine {
     predicted: [Vec<f64>; 3],
     predicts: bool,
     body: BodyForce,
+    /// The friction step of the splitting integrator (None under Groot–Warren, whose force pass has the
+    /// frictions in it).
+    splitting: Option<Splitting>,
     /// Present when the scene has walls.
     bounce: Option<BounceBack>,
     /// Bounce-backs so far, per species, and the momentum they gave the walls.
@@ -65,6 +69,38 @@ pub struct Engine {
     /// Names of the stress classes and the class of every pair type.
     stress_classes: Vec<String>,
     class_of_type: Vec<usize>,
+}
+
+/// The splitting integrator's friction step: the full pair tables (the engine's own hold the conservative parts
+/// only) and, per list, what each pair's exact friction update gave (impulse / Δt), for the stress and the virial.
+#[derive(Debug)]
+struct Splitting {
+    pairs: PairTable,
+    contacts: ContactTable,
+    dpd: SlotForces,
+    colloid_point: SlotForces,
+    contact: SlotForces,
+    /// The frictions' force on the frozen points of the lower and the upper wall this step.
+    on_points: [[f64; 3]; 2],
+    sweep: FrictionSweep,
+}
+
+impl Splitting {
+    fn new(pairs: &PairTable, contacts: &ContactTable) -> Self {
+        Self {
+            pairs: pairs.clone(),
+            contacts: contacts.clone(),
+            dpd: SlotForces::default(),
+            colloid_point: SlotForces::default(),
+            contact: SlotForces::default(),
+            on_points: [[0.0; 3]; 2],
+            sweep: FrictionSweep::default(),
+        }
+    }
+
+    fn virial(&self) -> f64 {
+        self.dpd.virial() + self.colloid_point.virial() + self.contact.virial()
+    }
 }
 
 /// Everything a checkpoint must hold for [`Engine::restore`] to continue bit for bit: the particles in their
@@ -88,8 +124,10 @@ pub struct PhaseTimers {
     pub pair_forces: f64,
     pub gather: f64,
     pub body_force: f64,
-    /// Bounce-back at the walls.
+    /// Bounce-back at the walls (and, under Groot–Warren, the colloid–wall lubrication).
     pub walls: f64,
+    /// The friction sweep of the splitting integrator.
+    pub friction: f64,
 }
 
 /// A stopwatch whose `lap` returns the seconds since the previous lap.
@@ -179,7 +217,15 @@ impl Engine {
             .map_err(geometry)?;
         let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
         list.exclude_frozen_pairs(frozen.clone());
-        let Integrator::GrootWarren { lambda } = scene.integrator;
+        let (lambda, splitting) = match scene.integrator {
+            Integrator::GrootWarren { lambda } => (lambda, None),
+            Integrator::Shardlow => (0.5, Some(Splitting::new(&scene.pairs, &scene.contacts))),
+        };
+        // Under the splitting the force kernels compute the conservative forces only.
+        let (pairs, contacts) = match splitting {
+            Some(_) => (scene.pairs.conservative(), scene.contacts.conservative()),
+            None => (scene.pairs.clone(), scene.contacts.clone()),
+        };
         let bounce = scene.walls.as_ref().map(|w| {
             BounceBack::new(
                 w.channel,
@@ -207,8 +253,8 @@ impl Engine {
                 .map(|s| if s.frozen { 0.0 } else { 1.0 / s.mass })
                 .collect(),
             species: scene.species.clone(),
-            pairs: scene.pairs.clone(),
-            contacts: scene.contacts.clone(),
+            pairs,
+            contacts,
             list,
             pair_forces: PairForces::new(),
             colloid_point_forces: PairForces::new(),
@@ -219,6 +265,7 @@ impl Engine {
             predicted: Default::default(),
             predicts: lambda != 0.5,
             body: scene.body.clone(),
+            splitting,
             bounce,
             bounce_counts: vec![0; scene.species.len()],
             wall_impulse: [[0.0; 3]; 2],
@@ -312,6 +359,13 @@ impl Engine {
             self.contact_forces
                 .add_stress(ext.between(), p, classes, n, &mut out);
         }
+        if let Some(split) = &self.splitting {
+            split.dpd.add_stress(&self.list, p, classes, n, &mut out);
+            if let Some(ext) = self.list.extended() {
+                split.colloid_point.add_stress(ext.with_points(), p, classes, n, &mut out);
+                split.contact.add_stress(ext.between(), p, classes, n, &mut out);
+            }
+        }
         if let (Some(lub), Some(w)) = (&self.wall_lubrication, &self.bounce) {
             // Lubrication against the surface counts with the colloid–wall pair of each lubricated species; the
             // scene validation guarantees a single colloid species pairs with the wall species.
@@ -370,6 +424,48 @@ impl Engine {
         self.compute_forces(&mut clock);
         self.kick(dt);
         self.timers.integrate += clock.lap();
+        if self.splitting.is_some() {
+            self.friction_step(dt);
+            self.timers.friction += clock.lap();
+        }
+    }
+
+    /// The friction half of the splitting integrator, after the velocity-Verlet step on the conservative forces:
+    /// the exact update of every friction pair in a fixed order (the DPD list, the colloid–point list, the
+    /// colloid pairs, the colloids at the wall surface), each on the velocities its predecessors left. Serial,
+    /// so its result cannot depend on the thread count.
+    fn friction_step(&mut self, dt: f64) {
+        let Some(split) = &mut self.splitting else {
+            return;
+        };
+        let noise = PairNoise::for_step(self.seed, self.step);
+        let half = 0.5 * self.simbox.lengths()[1];
+        let p = &self.particles;
+        let mut on_points = [[0.0; 3]; 2];
+        let mut on_frozen = |j: usize, f: [f64; 3]| {
+            let side = (p.pos[1][j] > half) as usize;
+            for a in 0..3 {
+                on_points[side][a] += f[a];
+            }
+        };
+        let sweep = &mut split.sweep;
+        sweep.load(p, &self.inv_mass);
+        let (pairs, contacts) = (&split.pairs, &split.contacts);
+        let dpd = |a, b, r2| pairs.friction(a, b, r2);
+        let uniform = Noise::Uniform(noise);
+        sweep.sweep(&self.list, uniform, dt, dpd, &mut split.dpd, &mut on_frozen);
+        if let Some(ext) = self.list.extended() {
+            let points = ext.with_points();
+            sweep.sweep(points, uniform, dt, dpd, &mut split.colloid_point, &mut on_frozen);
+            let lubrication = |a, b, r2| contacts.friction(a, b, r2);
+            let gaussian = Noise::Gaussian(noise);
+            sweep.sweep(ext.between(), gaussian, dt, lubrication, &mut split.contact, &mut on_frozen);
+        }
+        split.on_points = on_points;
+        if let Some(lub) = &mut self.wall_lubrication {
+            self.wall_lubrication_force = lub.sweep(p, &self.inv_mass, sweep, noise, dt);
+        }
+        sweep.store(&mut self.particles.vel);
     }
 
     /// Bounce-backs so far, per species (in scene order).
@@ -491,7 +587,8 @@ impl Engine {
                 .gather(ext.between(), force, Gather::Add);
         }
         self.timers.gather += clock.lap();
-        if let Some(lub) = &mut self.wall_lubrication {
+        // Under the splitting the wall lubrication is all friction: the friction step applies it.
+        if let (Some(lub), None) = (&mut self.wall_lubrication, &self.splitting) {
             let predicted = self.predicts.then_some(&self.predicted);
             self.wall_lubrication_force =
                 lub.apply(&mut self.particles, predicted, noise, inv_sqrt_dt);
@@ -525,6 +622,13 @@ impl Engine {
         let mut twice_kinetic = 0.0;
         let mut momentum = [0.0; 3];
         let mut wall_force = self.wall_lubrication_force;
+        if let Some(split) = &self.splitting {
+            for (w, f) in wall_force.iter_mut().zip(split.on_points) {
+                for a in 0..3 {
+                    w[a] += f[a];
+                }
+            }
+        }
         let ns = self.species.len();
         let ly = self.simbox.lengths()[1];
         let bins = ((ly / THERMO_BIN).floor() as usize).max(1);
@@ -610,6 +714,7 @@ impl Engine {
         if self.list.extended().is_some() {
             v += self.colloid_point_forces.result().virial() + self.contact_forces.virial();
         }
+        v += self.splitting.as_ref().map_or(0.0, Splitting::virial);
         v + self.wall_lubrication.as_ref().map_or(0.0, |l| l.virial())
     }
 

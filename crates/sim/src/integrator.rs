@@ -10,9 +10,17 @@
 //! λ = 0.5 is the standard velocity Verlet (what LAMMPS `fix nve` does with `pair_style dpd`); Groot & Warren
 //! found λ ≈ 0.65 best for a = 25, n = 3. The engine splits the update into a drift (positions and the first half
 //! kick) and a kick (the second half), with the force evaluation between them.
+//!
+//! The splitting integrator (`kind = "shardlow"`) takes the frictions out of the force: velocity Verlet with the
+//! conservative forces only (DPD repulsion, double layer), then the friction step of
+//! [`plugflow_forces::friction`], which solves every pair's friction and noise exactly, one pair after another
+//! (DPD, colloid–solvent DPD, colloid–colloid and colloid–wall lubrication). The stiff frictions then no longer
+//! limit Δt; the conservative forces and the bounce-back do.
 
 /// The integrators a scene can choose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Integrator {
     GrootWarren { lambda: f64 },
+    /// Velocity Verlet on the conservative forces, then the exact pairwise friction sweep (Shardlow's S1 order).
+    Shardlow,
 }

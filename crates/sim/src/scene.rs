@@ -187,6 +187,9 @@ pub enum IntegratorSection {
         #[serde(default = "default_lambda")]
         lambda: f64,
     },
+    /// The splitting integrator: velocity Verlet on the conservative forces, then every pair's friction and
+    /// noise solved exactly, pair after pair (Shardlow 2003; docs/model.md).
+    Shardlow {},
 }
 
 impl Default for IntegratorSection {
@@ -580,6 +583,7 @@ impl Scene {
                 }
                 Integrator::GrootWarren { lambda }
             }
+            IntegratorSection::Shardlow {} => Integrator::Shardlow,
         };
         let skin = file.neighbor.skin;
         if !(skin.is_finite() && skin >= 0.0) {

@@ -13,6 +13,7 @@
 use plugflow_core::channel::Channel;
 use plugflow_core::{Particles, SimBox};
 use plugflow_forces::PairNoise;
+use plugflow_forces::friction::{FrictionSweep, PairFriction};
 use plugflow_forces::pair::Lubrication;
 
 use crate::scene::{Scene, Walls};
@@ -233,6 +234,33 @@ impl WallLubrication {
         })
     }
 
+    /// Every colloid within the activation gap of the surface: its index, its lubrication, the unit normal at the
+    /// nearest surface point, the gap, the distance from that point to the centre and the wall's side.
+    fn contacts<'a>(
+        &'a self,
+        pos: &'a [Vec<f64>; 3],
+        species: &'a [u16],
+    ) -> impl Iterator<Item = (usize, Lubrication, [f64; 3], f64, f64, usize)> + 'a {
+        let c = &self.channel;
+        (0..species.len()).filter_map(move |i| {
+            let s = species[i] as usize;
+            let lub = self.per_species[s]?;
+            let radius = self.radius[s];
+            let (x, y) = (pos[0][i], pos[1][i]);
+            let margin = c.ridge_top() + radius + lub.activation;
+            if y > margin && y < c.ly - margin {
+                return None;
+            }
+            let near = c.nearest(x, y);
+            let gap = near.distance - radius;
+            if gap >= lub.activation || near.distance <= 0.0 {
+                return None;
+            }
+            let n = [(x - near.point[0]) / near.distance, (y - near.point[1]) / near.distance, 0.0];
+            Some((i, lub, n, gap, near.distance, (y > 0.5 * c.ly) as usize))
+        })
+    }
+
     /// Adds the force on every colloid within the activation gap to its force, seeing the velocities `predicted`
     /// (the particles' own where None) and the step's `noise` (keyed by the colloid's id and [`WALL_KEY`]);
     /// returns the force on the lower and on the upper wall (the reactions).
@@ -243,44 +271,54 @@ impl WallLubrication {
         noise: PairNoise,
         inv_sqrt_dt: f64,
     ) -> [[f64; 3]; 2] {
-        let c = &self.channel;
-        let Particles {
-            pos,
-            vel,
-            force,
-            species,
-            id,
-        } = p;
-        let vel = predicted.unwrap_or(vel);
+        let vel = predicted.unwrap_or(&p.vel);
         let mut on_walls = [[0.0; 3]; 2];
-        self.last.clear();
-        for i in 0..species.len() {
-            let s = species[i] as usize;
-            let Some(lub) = self.per_species[s] else {
-                continue;
-            };
-            let radius = self.radius[s];
-            let (x, y) = (pos[0][i], pos[1][i]);
-            let margin = c.ridge_top() + radius + lub.activation;
-            if y > margin && y < c.ly - margin {
-                continue;
-            }
-            let near = c.nearest(x, y);
-            let gap = near.distance - radius;
-            if gap >= lub.activation || near.distance <= 0.0 {
-                continue;
-            }
-            let n = [(x - near.point[0]) / near.distance, (y - near.point[1]) / near.distance, 0.0];
-            let theta = noise.theta(id[i], WALL_KEY) * inv_sqrt_dt;
+        let mut last = std::mem::take(&mut self.last);
+        last.clear();
+        for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species) {
+            let theta = noise.theta(p.id[i], WALL_KEY) * inv_sqrt_dt;
             let f = lub.evaluate(gap, n[0] * vel[0][i] + n[1] * vel[1][i], theta);
-            let side = (y > 0.5 * c.ly) as usize;
             let fv = n.map(|na| f * na);
             for a in 0..3 {
-                force[a][i] += fv[a];
+                p.force[a][i] += fv[a];
                 on_walls[side][a] -= fv[a];
             }
-            self.last.push((i as u32, fv, n.map(|na| na * near.distance)));
+            last.push((i as u32, fv, n.map(|na| na * distance)));
         }
+        self.last = last;
+        on_walls
+    }
+
+    /// The friction step of the splitting integrator for the colloids at the wall: each colloid's normal
+    /// velocity relative to the wall at rest gets the exact update of [`plugflow_forces::friction`] over `dt`
+    /// (μ = the colloid's mass, Gaussian noise keyed by its id and [`WALL_KEY`]), on the velocities `sweep` holds.
+    /// Records impulse / Δt as the force (for the stress and the virial) and returns its reaction on each wall.
+    pub fn sweep(
+        &mut self,
+        p: &Particles,
+        inv_mass: &[f64],
+        sweep: &mut FrictionSweep,
+        noise: PairNoise,
+        dt: f64,
+    ) -> [[f64; 3]; 2] {
+        let mut on_walls = [[0.0; 3]; 2];
+        let mut last = std::mem::take(&mut self.last);
+        last.clear();
+        for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species) {
+            let w = inv_mass[p.species[i] as usize];
+            let friction = PairFriction { zeta: lub.friction(gap), kt: 0.5 * lub.two_kt };
+            let mut v = sweep.velocity(i);
+            let u = n[0] * v[0] + n[1] * v[1];
+            let dp = friction.impulse(u, w, dt, noise.gaussian(p.id[i], WALL_KEY));
+            let fv = n.map(|na| dp * na / dt);
+            for a in 0..3 {
+                v[a] += dp * w * n[a];
+                on_walls[side][a] -= fv[a];
+            }
+            sweep.set_velocity(i, v);
+            last.push((i as u32, fv, n.map(|na| na * distance)));
+        }
+        self.last = last;
         on_walls
     }
 

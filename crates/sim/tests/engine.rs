@@ -327,3 +327,87 @@ fn a_force_per_unit_mass_gives_each_species_its_mass_times_the_impulse() {
     .unwrap_err();
     assert!(bad.to_string().contains("per"), "{bad}");
 }
+
+/// The splitting integrator's friction sweep is serial in a fixed pair order, and its noise is the counter-based
+/// one, so its trajectories must be as reproducible as velocity Verlet's: the same bits for 1 and 2 threads and
+/// after a checkpoint and restore mid-run, for the fluid and for the suspension (DPD, colloid–fluid DPD,
+/// lubrication with its noise, and the double layer).
+#[test]
+fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_restart() {
+    for s in [scene(&["integrator.kind=shardlow", "run.steps=200"]), suspension(&["integrator.kind=shardlow"])] {
+        let one = run(&s, 1);
+        let two = run(&s, 2);
+        assert_eq!(one.state_sha256(), two.state_sha256(), "{}", s.path.display());
+        assert!(one.neighbor_list().builds() > 3, "the test must cross list rebuilds");
+        let resumed = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("pool")
+            .install(|| {
+                let mut e = Engine::new(&s).expect("engine");
+                for _ in 0..(s.steps / 2 + 1) {
+                    e.step();
+                }
+                let mut r = Engine::restore(&s, e.state()).expect("restore");
+                while r.step_count() < s.steps {
+                    r.step();
+                }
+                r
+            });
+        assert_eq!(one.state_sha256(), resumed.state_sha256(), "restart: {}", s.path.display());
+        // Another integrator gives another trajectory: the sweep is not silently skipped.
+        let other = run(&Scene { integrator: plugflow_sim::integrator::Integrator::GrootWarren { lambda: 0.5 }, ..s.clone() }, 2);
+        assert_ne!(one.state_sha256(), other.state_sha256());
+    }
+}
+
+/// Each pair's friction update gives i and j opposite impulses, so the splitting keeps the suspension's total
+/// momentum at zero to round-off (the bound of the explicit test above), and its per-particle stress, which holds
+/// the sweep's impulses / Δt beside the conservative forces, still sums to minus the virial of the pressure.
+#[test]
+fn the_splitting_integrator_conserves_momentum_and_its_stress_sums_to_the_virial() {
+    let s = suspension(&["integrator.kind=shardlow"]);
+    let e = run(&s, 2);
+    let thermo = e.thermo();
+    assert!(thermo.momentum.iter().all(|v| v.abs() < 1e-10), "momentum {:?}", thermo.momentum);
+    let stress = e.particle_stress();
+    let trace: f64 = stress.iter().flatten().map(|t| t[0] + t[1] + t[2]).sum();
+    let n = e.particles().len() as f64;
+    let virial = 3.0 * 1000.0 * thermo.pressure - 3.0 * (n - 1.0) * thermo.kt;
+    assert!((trace + virial).abs() < 1e-9 * virial.abs(), "Σ trace S = {trace}, −virial = {}", -virial);
+    // The colloid–colloid class holds the lubrication impulses of the sweep as well as the double layer.
+    let colloid_colloid: f64 = stress[2].iter().map(|t| t[0] + t[1] + t[2]).sum();
+    assert!(colloid_colloid.abs() > 1.0);
+}
+
+/// Where velocity Verlet blows up (Δt = 0.05, the lubrication friction ζΔt/μ far past 2: the test above), the
+/// exact friction update stays stable: 2 000 steps (100 τ) complete, and both species keep the thermostat's
+/// temperature within 10 % (the time-step error of the conservative forces at this Δt, docs/validation.md,
+/// "Large time steps"; the statistical error of these means is below 1 % for the fluid and 3 % for 37 colloids).
+#[test]
+fn the_splitting_integrator_is_stable_where_velocity_verlet_blows_up() {
+    let s = suspension(&[
+        "integrator.kind=shardlow",
+        "run.dt=0.05",
+        "run.steps=2000",
+        "output.thermo_interval=10",
+        "output.sample_interval=10",
+    ]);
+    let mut e = Engine::new(&s).expect("engine");
+    let mut kt = vec![Vec::new(); 2];
+    let summary = plugflow_sim::run::run_with(&mut e, &s, &mut plugflow_sim::run::Quiet, &mut |e: &Engine| {
+        if e.step_count() > 400 && e.step_count() % 10 == 0 {
+            let t = e.thermo();
+            for (k, v) in kt.iter_mut().enumerate() {
+                v.push(t.species_kt[k]);
+            }
+        }
+    })
+    .expect("stable at Δt = 0.05");
+    assert_eq!(summary.steps, 2000);
+    for (name, v) in ["fluid", "colloid"].iter().zip(&kt) {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        eprintln!("Δt = 0.05, splitting: {name} kT = {mean:.4}");
+        assert!((mean - 1.0).abs() < 0.10, "{name} kT = {mean}");
+    }
+}
