@@ -14,6 +14,10 @@ use plugflow_report::{Chart, Legend, Series, Style};
 /// Where the study's tables are committed.
 pub const TIMESTEP: &str = "data/timestep";
 
+/// What the suspension's 200 τ windows can say, on its figures.
+const SCATTER: &str = "Runs that should agree scatter by ±5 % (velocity Verlet at Δt ≤ 0.0125), so these differences are mostly \
+                       that scatter, not the time step's; the 1 500 τ windows are in docs/validation.md.";
+
 /// One CSV row by column name.
 type Row = BTreeMap<String, String>;
 
@@ -299,7 +303,7 @@ pub fn chart(id: &str) -> Result<Chart> {
                     c.series.push(Series::new("", vec![[p.0, p.1 - p.2], [p.0, p.1 + p.2]], Style::Line, k));
                 }
             }
-            c.note = Some("Bars: one standard error (block averages). Lines at ±2 %: the issue's bound.".into());
+            c.note = Some(format!("Bars: block errors of each 200 τ window, which miss the plug's slow switching between flow states. {SCATTER} Dashed: the issue's ±2 %."));
             c.series.push(Series::new("±2 %", vec![[0.0, 2.0], [0.045, 2.0]], Style::Dashed, 6));
             c.series.push(Series::new("", vec![[0.0, -2.0], [0.045, -2.0]], Style::Dashed, 6));
             c
@@ -318,6 +322,7 @@ pub fn chart(id: &str) -> Result<Chart> {
         "timestep-cost" => {
             let base = reference(&t.suspension).context("no suspension reference run")?.clone();
             let mut c = Chart::new("Suspension: cost against the plug velocity's error", "CPU seconds per τ (one thread)", "|v_c − v_ref|/v_ref / %");
+            c.note = Some(SCATTER.into());
             for (k, name) in integrators(&t.suspension).iter().enumerate() {
                 let rows = by(&t.suspension, name);
                 let pts = rows.iter().filter(|r| r["dt"] != base["dt"] || r["integrator"] != base["integrator"]).filter_map(|r| Some([num(r, "cpu_seconds_per_tau")?, 100.0 * relative(r, &base, "plug_velocity")?.0.abs()])).collect();
