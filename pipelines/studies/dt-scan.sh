@@ -24,7 +24,7 @@ for dt in $dts; do
   "$bin" simulate pipelines/scenes/suspension-60.toml --initial "$ckpt" --out "$d" --threads 2 --quiet \
     --set run.dt="$dt" --set run.steps="$steps" --set output.frame_interval=1000000000 \
     --set output.checkpoint_interval=1000000000 --set output.thermo_interval=100 \
-    --set output.equilibration_fraction=0.2 2>"$d/stderr" || status=failed
+    --set output.equilibration_fraction=0.2 2>"$d.stderr" || status=failed
   python3 - "$d" "$dt" "$steps" "$status" >>"$rows" <<'PY'
 import json, os, sys
 d, dt, steps, status = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]

@@ -19,6 +19,9 @@ use serde::Serialize;
 use crate::run::{COMPONENTS, Run, polars_error};
 use crate::{AnalysisError, Result};
 
+
+/// The most bins a profile may have.
+pub const MAX_BINS: usize = 100_000;
 /// How the kinetic part of the stress is taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -174,7 +177,22 @@ impl Profile {
                 spec.width
             )));
         }
+        if !spec.offset.is_finite() {
+            return Err(AnalysisError::Invalid(format!(
+                "bin offset {} must be a finite number",
+                spec.offset
+            )));
+        }
         let length = run.lengths[spec.axis];
+        // Far beyond any resolution the frames hold (a particle per bin at most), and a bound on memory.
+        if length / spec.width > MAX_BINS as f64 {
+            return Err(AnalysisError::Invalid(format!(
+                "bin width {} gives {:.3e} bins over the box's {length} along {}: at most {MAX_BINS}",
+                spec.width,
+                length / spec.width,
+                AXES[spec.axis]
+            )));
+        }
         if spec.width > length {
             return Err(AnalysisError::Invalid(format!(
                 "bin width {} is wider than the box along {} ({length})",

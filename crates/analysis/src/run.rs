@@ -72,6 +72,66 @@ struct ManifestSpecies {
     #[serde(default)]
     species: Vec<Species>,
     free_volume: Option<f64>,
+    /// SHA-256 of `scene.toml` as the run wrote it.
+    #[serde(default)]
+    scene_sha256: String,
+    /// The closed files as of the last checkpoint, with their sizes and CRC-32 (`plugflow-record`'s
+    /// `manifest::Records`; empty in runs recorded before they were kept).
+    #[serde(default)]
+    records: Records,
+}
+
+#[derive(Default, Deserialize)]
+struct Records {
+    #[serde(default)]
+    files: Vec<RecordedFile>,
+}
+
+#[derive(Deserialize)]
+struct RecordedFile {
+    path: String,
+    bytes: u64,
+    crc32: u32,
+}
+
+/// Refuses a run whose `scene.toml` is not the one it ran, or whose recorded files changed after they were
+/// written: an analysis of either would be silently wrong.
+fn check_records(dir: &Path, scene_text: &str, manifest: &ManifestSpecies) -> Result<()> {
+    use sha2::Digest;
+    let scene_path = dir.join("scene.toml");
+    let sha: String = sha2::Sha256::digest(scene_text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    if !manifest.scene_sha256.is_empty() && sha != manifest.scene_sha256 {
+        return Err(input(
+            &scene_path,
+            format!(
+                "is not the scene this run ran (SHA-256 {sha}, the manifest has {}): it was edited or replaced \
+                 after the run started; `plugflow verify` checks the whole run",
+                manifest.scene_sha256
+            ),
+        ));
+    }
+    for file in &manifest.records.files {
+        let path = dir.join(&file.path);
+        let bytes = std::fs::read(&path).map_err(|e| input(&path, format!("recorded by the run, but {e}")))?;
+        let crc = crc32fast::hash(&bytes);
+        if bytes.len() as u64 != file.bytes || crc != file.crc32 {
+            return Err(input(
+                &path,
+                format!(
+                    "is damaged: {} bytes with CRC-32 {crc:08x} where the run recorded {} bytes with {:08x}; \
+                     `plugflow verify {}` lists every problem",
+                    bytes.len(),
+                    file.bytes,
+                    file.crc32,
+                    dir.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl Run {
@@ -88,6 +148,7 @@ impl Run {
             std::fs::read_to_string(&manifest_path).map_err(|e| input(&manifest_path, e))?;
         let manifest: ManifestSpecies =
             serde_json::from_str(&manifest_text).map_err(|e| input(&manifest_path, e))?;
+        check_records(&dir, &text, &manifest)?;
         if manifest.species.is_empty() {
             return Err(input(
                 &manifest_path,

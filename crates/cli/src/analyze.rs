@@ -53,15 +53,15 @@ pub enum Stage {
     Fluid {
         run: PathBuf,
         /// Width of the g(r) bins (r_c).
-        #[arg(long, default_value_t = FluidSpec::default().bin)]
+        #[arg(long, default_value_t = FluidSpec::default().bin, value_parser = crate::domain::positive)]
         bin: f64,
         /// Largest r of g(r) (r_c).
-        #[arg(long, default_value_t = FluidSpec::default().r_max)]
+        #[arg(long, default_value_t = FluidSpec::default().r_max, value_parser = crate::domain::positive)]
         r_max: f64,
         /// Leave out the frames before this time, τ (default: the scene's equilibration fraction).
-        #[arg(long)]
+        #[arg(long, value_parser = crate::domain::finite)]
         from: Option<f64>,
-        #[arg(long, default_value_t = FluidSpec::default().blocks)]
+        #[arg(long, default_value_t = FluidSpec::default().blocks, value_parser = crate::domain::blocks)]
         blocks: usize,
         #[arg(long)]
         out: Option<PathBuf>,
@@ -105,16 +105,16 @@ pub struct BinArgs {
     #[arg(long, value_enum, default_value = "y")]
     axis: Axis,
     /// Bin width (r_c); the paper's is 2σ_c = 2.5.
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = 2.5, value_parser = crate::domain::positive)]
     width: f64,
     /// Bin edges at OFFSET + k·WIDTH (r_c).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::domain::finite)]
     offset: f64,
     /// Start of the time window (τ; default: the end of the scene's equilibration fraction).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::domain::finite)]
     from: Option<f64>,
     /// End of the time window (τ; default: the last frame).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::domain::finite)]
     to: Option<f64>,
     /// Keep the first and last bins (the paper leaves them out: they hold wall).
     #[arg(long)]
@@ -123,7 +123,7 @@ pub struct BinArgs {
     #[arg(long, value_enum, default_value = "relative")]
     kinetic: Kinetic,
     /// Blocks of frames for the standard errors.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::domain::blocks)]
     blocks: usize,
 }
 
@@ -148,20 +148,20 @@ impl BinArgs {
 #[derive(Args)]
 pub struct ChannelArgs {
     /// Paper Eq. 10: the layer edge is where v = v_s + FACTOR·(v_c − v_s).
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = 0.95, value_parser = crate::domain::open_fraction)]
     factor: f64,
     /// Bins within this fraction of (v_centre − v_s) of the centre's velocity are plug.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::domain::open_fraction)]
     plug_tolerance: f64,
     /// The plug must span at least this fraction of the channel.
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.25, value_parser = crate::domain::fraction)]
     min_plug_fraction: f64,
     /// What places the edge of the shear layer (the yield plane): Eq. 10's velocity, a shear-rate threshold,
     /// or the yield stress of a Herschel–Bulkley fit.
     #[arg(long, value_enum, default_value = "velocity")]
     criterion: Criterion,
     /// Shear-rate criterion: the layer ends where |γ̇| falls below this fraction of its largest value.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = crate::domain::open_fraction)]
     shear_rate_fraction: f64,
 }
 
@@ -202,16 +202,16 @@ pub struct SteadyArgs {
     #[arg(long, value_enum, default_value = "steady")]
     window: Window,
     /// The plug velocity is the mean v_x within this fraction of the channel height around its mid-plane.
-    #[arg(long, default_value_t = SteadySpec::default().band)]
+    #[arg(long, default_value_t = SteadySpec::default().band, value_parser = crate::domain::fraction)]
     steady_band: f64,
     /// Block means per window of the drift test.
-    #[arg(long, default_value_t = SteadySpec::default().blocks)]
+    #[arg(long, default_value_t = SteadySpec::default().blocks, value_parser = crate::domain::blocks)]
     steady_blocks: usize,
     /// Shortest window tested, as a fraction of the recorded time.
-    #[arg(long, default_value_t = SteadySpec::default().min_window)]
+    #[arg(long, default_value_t = SteadySpec::default().min_window, value_parser = crate::domain::fraction)]
     steady_min_window: f64,
     /// A steady window's drift (its 95 % bound, relative to the mean) must not exceed this.
-    #[arg(long, default_value_t = SteadySpec::default().max_drift)]
+    #[arg(long, default_value_t = SteadySpec::default().max_drift, value_parser = crate::domain::positive)]
     steady_max_drift: f64,
 }
 
@@ -291,7 +291,8 @@ struct ChannelOptions {
 /// The bin and channel specs that `analyze channel ARGS` would use: one reading of the options, so that the
 /// speed–accuracy scan analyses its runs exactly as the pipeline's analyses do.
 pub fn channel_specs(args: &[String]) -> Result<(BinSpec, ChannelSpec)> {
-    let o = ChannelOptions::try_parse_from(args)?;
+    // clap takes the first word for the program's name.
+    let o = ChannelOptions::try_parse_from(std::iter::once("channel").chain(args.iter().map(String::as_str)))?;
     Ok((o.bins.spec(), o.channel.spec()))
 }
 

@@ -5,6 +5,7 @@
 //! person, and knows file names of run directories.
 
 mod analyze;
+mod domain;
 mod figures;
 mod pipeline;
 mod report_page;
@@ -14,6 +15,7 @@ mod study;
 mod progress;
 mod rundir;
 mod session;
+mod verify;
 
 use std::path::{Path, PathBuf};
 
@@ -53,6 +55,10 @@ enum Command {
         /// continue with a different time step) instead of a fresh configuration. Species and counts must match.
         #[arg(long, value_name = "CHECKPOINT")]
         initial: Option<PathBuf>,
+        /// If --out already holds a run, move it aside to OUT.replaced (replacing an older OUT.replaced) once
+        /// the new run's set-up has succeeded, instead of refusing.
+        #[arg(long)]
+        force: bool,
     },
     /// Continue the run in DIR from its last checkpoint (after a crash, a kill, or to extend it with --steps).
     /// The result is bit-identical to a run that was never interrupted.
@@ -68,6 +74,13 @@ enum Command {
         /// Print no progress.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Check every file of a run directory against its manifest (sizes and CRC-32 of the closed Parquet
+    /// parts, MCAP chunk CRCs and frames, the checkpoint's checksum and scene, scene.toml's SHA-256) and say
+    /// what is wrong; exits 1 if anything is.
+    Verify {
+        /// The run directory.
+        dir: PathBuf,
     },
     /// Validate a scene and print the particles, interactions and run it describes.
     Check {
@@ -189,6 +202,12 @@ fn main() -> std::process::ExitCode {
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
+            // A run stopped by a signal exits as a process killed by it would (128 + its number), so that a
+            // batch system sees the same status, after a clean stop with a checkpoint.
+            if let Some(i) = e.downcast_ref::<session::Interrupted>() {
+                eprintln!("plugflow: {i}");
+                return std::process::ExitCode::from((128 + i.signal).clamp(0, 255) as u8);
+            }
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
         }
@@ -286,10 +305,12 @@ fn run(cli: Cli) -> Result<()> {
             threads,
             quiet,
             initial,
+            force,
         } => {
             let scene = scene.load()?;
-            advance(&scene, &out, threads, quiet, false, initial.as_deref())
+            advance(&scene, &out, threads, quiet, false, initial.as_deref(), force)
         }
+        Command::Verify { dir } => verify::run(&dir),
         Command::Resume {
             dir,
             steps,
@@ -301,7 +322,7 @@ fn run(cli: Cli) -> Result<()> {
                 .into_iter()
                 .collect();
             let scene = Scene::load(&dir.join("scene.toml"), &overrides)?;
-            advance(&scene, &dir, threads, quiet, true, None)
+            advance(&scene, &dir, threads, quiet, true, None, false)
         }
     }
 }
@@ -314,20 +335,50 @@ fn advance(
     quiet: bool,
     resume: bool,
     initial: Option<&Path>,
+    force: bool,
 ) -> Result<()> {
     let threads =
         threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     anyhow::ensure!(threads >= 1, "--threads must be at least 1");
+    check_memory(scene)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .context("starting threads")?;
-    let summary = match pool.install(|| session::execute(scene, out, threads, quiet, resume, initial)) {
+    // SIGINT, SIGTERM and SIGHUP stop the run at the end of the step with a checkpoint (a batch system sends
+    // SIGTERM before SIGKILL); a second one of them ends the process at once.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let asked = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for signal in [
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGHUP,
+    ] {
+        signal_hook::flag::register_conditional_shutdown(signal, 128 + signal, asked.clone())
+            .context("installing the signal handlers")?;
+        signal_hook::flag::register(signal, asked.clone()).context("installing the signal handlers")?;
+        signal_hook::flag::register_usize(signal, stop.clone(), signal as usize)
+            .context("installing the signal handlers")?;
+    }
+    let how = session::Invocation {
+        threads,
+        quiet,
+        resume,
+        initial,
+        force,
+        stop: &stop,
+    };
+    let summary = match pool.install(|| session::execute(scene, out, &how)) {
         Ok(summary) => summary,
         Err(e) => {
-            // A failure before the step loop (wall generation, a bad checkpoint) leaves its reason too.
+            // A failure that took over the directory (in its set-up or its loop) leaves its reason there; a
+            // refusal leaves the directory as it was.
             let error = out.join("error.txt");
-            if out.is_dir() && !error.exists() {
+            if e.downcast_ref::<session::Untouched>().is_none()
+                && e.downcast_ref::<session::Interrupted>().is_none()
+                && !error.exists()
+                && std::fs::create_dir_all(out).is_ok()
+            {
                 let _ = rundir::write_atomic(&error, format!("{e:#}\n").as_bytes());
             }
             return Err(e);
@@ -354,6 +405,33 @@ fn advance(
             );
         }
         eprintln!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// Memory a run takes per particle, measured on the standard fluid with its records (42 MB at 24 000
+/// particles, 210 MB at 192 000: about 1.1 kB each, neighbour lists included).
+const BYTES_PER_PARTICLE: f64 = 1100.0;
+
+/// Refuses a scene whose particles would not fit in this machine's available memory, before any set-up.
+fn check_memory(scene: &Scene) -> Result<()> {
+    let particles: f64 = scene.species.iter().map(|s| s.count as f64).sum();
+    let need = particles * BYTES_PER_PARTICLE;
+    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+            .map(|kb| kb * 1024.0)
+    });
+    if let Some(available) = available {
+        anyhow::ensure!(
+            need <= available,
+            "{}: {particles:.3e} particles need about {:.1} GB, and this machine has {:.1} GB available; make the \
+             box smaller",
+            scene.path.display(),
+            need / 1e9,
+            available / 1e9
+        );
     }
     Ok(())
 }

@@ -630,13 +630,41 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
     Ok(out)
 }
 
+/// Names of runs and pipelines become directory names and words of the generated Makefile: letters, digits,
+/// `.`, `_`, `-` only, not starting with `.` or `-` (so no path can leave the data folder and no shell or make
+/// syntax gets in).
+fn check_name(name: &str) -> Result<()> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-');
+    ensure!(
+        !name.is_empty()
+            && name.len() <= 120
+            && name.chars().all(allowed)
+            && !name.starts_with(['.', '-']),
+        "`{name}` is not a usable name: use 1 to 120 letters, digits, `.`, `_` or `-`, not starting with `.` or `-`"
+    );
+    Ok(())
+}
+
 /// Reads `pipeline`, writes the scenes, settings, plan and Makefile fragment under `data`, and returns the plan.
 pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<Plan> {
     let text = std::fs::read_to_string(pipeline).with_context(|| format!("reading {}", pipeline.display()))?;
     let file: PipelineFile =
         toml::from_str(&text).with_context(|| format!("{}: not a valid pipeline", pipeline.display()))?;
     ensure!(file.threads >= 1, "{}: threads must be at least 1", pipeline.display());
+    check_name(name).with_context(|| format!("{}: the pipeline's name", pipeline.display()))?;
     let expanded = expand(&file, pipeline)?;
+    let mut seen = std::collections::BTreeSet::new();
+    for e in &expanded {
+        check_name(&e.run.name).with_context(|| format!("{}: run name", pipeline.display()))?;
+        ensure!(
+            seen.insert(e.run.name.as_str()),
+            "{}: two runs are named {} (each run needs its own directory)",
+            pipeline.display(),
+            e.run.name
+        );
+    }
+    crate::analyze::channel_specs(&file.analysis.args())
+        .with_context(|| format!("{}: [analysis]", pipeline.display()))?;
     let plan = Plan {
         name: name.to_string(),
         title: file.title.clone(),
@@ -720,7 +748,7 @@ fn makefile(plan: &Plan) -> String {
             scene(r).display()
         );
         let simulate = format!(
-            "$(BIN) simulate {} --out {} --threads {threads} --quiet{initial_arg}",
+            "$(BIN) simulate {} --out {} --threads {threads} --quiet --force{initial_arg}",
             scene(r).display(),
             dir.display()
         );

@@ -61,9 +61,9 @@ impl RunDir {
     /// Reopens the run directory of a run resumed at `step`: rows of `thermo.csv` after it (written after the
     /// checkpoint by the run that stopped) are dropped, and new rows are appended.
     pub fn reopen(dir: &Path, scene: &Scene, step: u64) -> Result<Self> {
-        for stale in ["summary.json", "error.txt"] {
-            let _ = fs::remove_file(dir.join(stale));
-        }
+        // summary.json stays until the loop starts (`retire_summary`): a resume that fails in its set-up leaves
+        // a finished run as it was.
+        let _ = fs::remove_file(dir.join("error.txt"));
         let path = dir.join("thermo.csv");
         let text =
             fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
@@ -92,6 +92,11 @@ impl RunDir {
             bounce_columns: scene.walls.is_some(),
             temperatures: temperature_indices(scene),
         })
+    }
+
+    /// Removes the summary of the run as it stood, once the resumed loop is about to change it.
+    pub fn retire_summary(&self) {
+        let _ = fs::remove_file(self.dir.join("summary.json"));
     }
 
     pub fn append_thermo(&mut self, s: &ThermoSample) -> std::io::Result<()> {
@@ -171,4 +176,110 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     fs::rename(&tmp, path)
         .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}
+
+/// The lock file of a run directory: held (an advisory lock, released by the system however the process ends)
+/// by the one process writing the run.
+pub const LOCK: &str = ".lock";
+
+/// A held lock on a run directory.
+pub struct DirLock {
+    _file: File,
+}
+
+/// Takes the lock of the run directory `dir` (which must exist), or says who holds it.
+pub fn lock(dir: &Path) -> Result<DirLock> {
+    let path = dir.join(LOCK);
+    let mut file = fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .with_context(|| format!("opening the lock file {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(fs::TryLockError::WouldBlock) => {
+            let holder = fs::read_to_string(&path).unwrap_or_default();
+            anyhow::bail!(
+                "{} is being written by another plugflow ({}); wait for it to finish or stop it first",
+                dir.display(),
+                holder.trim()
+            );
+        }
+        Err(fs::TryLockError::Error(e)) => {
+            return Err(e).with_context(|| format!("locking {}", path.display()));
+        }
+    }
+    let args: Vec<String> = std::env::args().collect();
+    file.set_len(0)?;
+    write!(
+        file,
+        "pid {} since {}: {}",
+        std::process::id(),
+        plugflow_record::manifest::now(),
+        args.join(" ")
+    )?;
+    file.flush()?;
+    Ok(DirLock { _file: file })
+}
+
+/// The files whose presence makes a directory a run (anything a `simulate` writes before its first step).
+const RUN_FILES: [&str; 6] = [
+    "scene.toml",
+    "manifest.json",
+    "checkpoint.bin",
+    "thermo.csv",
+    "trajectory.mcap",
+    "particles.parquet",
+];
+
+/// What `dir` holds, for `simulate --out`: nothing (missing or empty), a run, or other files.
+pub enum Occupant {
+    Nothing,
+    /// A run, or what is left of one; with the step of its checkpoint, if it has one.
+    Run { step: Option<u64> },
+    /// Files that no run wrote: never replaced.
+    Other(String),
+}
+
+pub fn occupant(dir: &Path) -> Result<Occupant> {
+    let entries = match fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Occupant::Nothing),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", dir.display())),
+    };
+    // Left by a set-up that failed before anything else was written: no run to keep.
+    let leftovers = [LOCK, "error.txt", "packing.json"];
+    let mut other = None;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if RUN_FILES.contains(&name.as_str()) {
+            let step = plugflow_sim::checkpoint::read(&dir.join(crate::session::CHECKPOINT))
+                .ok()
+                .map(|(h, _)| h.step);
+            return Ok(Occupant::Run { step });
+        }
+        if !leftovers.contains(&name.as_str()) && other.is_none() {
+            other = Some(name);
+        }
+    }
+    Ok(other.map_or(Occupant::Nothing, Occupant::Other))
+}
+
+/// Moves the run in `dir` aside to `DIR.replaced` (one generation is kept: an earlier `.replaced` goes), and
+/// returns where it went.
+pub fn move_aside(dir: &Path) -> Result<PathBuf> {
+    let mut name = dir
+        .file_name()
+        .map(|n| n.to_os_string())
+        .with_context(|| format!("{} has no directory name", dir.display()))?;
+    name.push(".replaced");
+    let aside = dir.with_file_name(name);
+    if aside.exists() {
+        fs::remove_dir_all(&aside).with_context(|| format!("removing the older {}", aside.display()))?;
+    }
+    fs::rename(dir, &aside)
+        .with_context(|| format!("moving {} aside to {}", dir.display(), aside.display()))?;
+    Ok(aside)
 }

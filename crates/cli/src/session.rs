@@ -3,6 +3,7 @@
 //! summary, and keeps what was written when something fails.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
 use plugflow_record::frame::{Frame, StressAverage, walls_batch};
@@ -45,6 +46,9 @@ struct Session<'a> {
     last: u64,
     /// Wall time spent recording frames and writing checkpoints inside the step loop.
     recording_seconds: f64,
+    /// Rewritten at every checkpoint with the records closed so far.
+    manifest: Manifest,
+    stop: &'a AtomicUsize,
 }
 
 impl Observer for Session<'_> {
@@ -69,6 +73,13 @@ impl Observer for Session<'_> {
 
     fn progress(&mut self, done: u64, total: u64) {
         self.progress.progress(done, total);
+    }
+
+    fn stop_requested(&mut self) -> Option<String> {
+        match self.stop.load(Ordering::SeqCst) {
+            0 => None,
+            signal => Some(signal_name(signal as i32)),
+        }
     }
 }
 
@@ -108,6 +119,16 @@ impl Session<'_> {
             profile: self.profile.clone(),
             stress: self.stress.clone(),
         };
+        // The manifest names the files the checkpoint vouches for; written first, so that it never lags it.
+        let r = self.recorder.state();
+        self.manifest.records = plugflow_record::manifest::Records {
+            step: engine.step_count(),
+            frames: r.frames,
+            files: r.files.clone(),
+        };
+        self.manifest
+            .write(&self.path.join(MANIFEST))
+            .context("writing manifest.json")?;
         let path = self.path.join(CHECKPOINT);
         checkpoint::write(
             &path,
@@ -119,53 +140,133 @@ impl Session<'_> {
     }
 }
 
+/// How an invocation advances a run.
+pub struct Invocation<'a> {
+    pub threads: usize,
+    pub quiet: bool,
+    /// Continue the run in `out` from its checkpoint (else start at step 0).
+    pub resume: bool,
+    /// Start from the particles of this checkpoint instead of a fresh configuration.
+    pub initial: Option<&'a Path>,
+    /// Move a run already in `out` aside (to `OUT.replaced`) instead of refusing.
+    pub force: bool,
+    /// Set (to the signal's number) by a signal handler: the run stops at the end of the current step with a
+    /// checkpoint.
+    pub stop: &'a AtomicUsize,
+}
+
+/// A run stopped by a signal, with its checkpoint written: `main` exits with 128 + the signal's number.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "stopped by {name} at step {step} with a checkpoint; `plugflow resume {dir}` continues the run bit for bit",
+    dir = .dir.display()
+)]
+pub struct Interrupted {
+    pub signal: i32,
+    pub name: String,
+    pub step: u64,
+    pub dir: PathBuf,
+}
+
+/// The name of a signal that stops runs.
+pub fn signal_name(signal: i32) -> String {
+    match signal {
+        signal_hook::consts::SIGINT => "SIGINT".into(),
+        signal_hook::consts::SIGTERM => "SIGTERM".into(),
+        signal_hook::consts::SIGHUP => "SIGHUP".into(),
+        n => format!("signal {n}"),
+    }
+}
+
 /// Runs `scene` into `out` from step 0, or continues the run in `out` from its checkpoint (`resume`).
-pub fn execute(
-    scene: &Scene,
-    out: &Path,
-    threads: usize,
-    quiet: bool,
-    resume: bool,
-    initial: Option<&Path>,
-) -> Result<RunSummary> {
+///
+/// Nothing already in `out` is changed before the new session can start: the directory's lock is taken, a run
+/// there is refused (or, with `force`, moved aside only once the engine is built), and a resume checks the
+/// records it continues before it drops anything after the checkpoint.
+pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary> {
+    let (threads, quiet) = (how.threads, how.quiet);
     let hash = scene.trajectory_hash();
     let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
     let names: Vec<String> = scene.species.iter().map(|s| s.name.clone()).collect();
     let (classes, _) = scene.stress_classes();
-    let (mut engine, mut run_state, recorder_state, profile, stress, mut manifest, dir) = if resume {
+    let mut lock = if how.resume && out.is_dir() {
+        Some(untouched(crate::rundir::lock(out))?)
+    } else {
+        None
+    };
+    let (mut engine, mut run_state, resumed, profile, stress, manifest, dir) = if how.resume {
         let path = out.join(CHECKPOINT);
-        let (header, state): (_, EngineState) = checkpoint::read(&path)?;
-        anyhow::ensure!(
-            header.scene_hash == hash,
-            "{}: the checkpoint was written by a different scene (trajectory hash {} here, {} there); a run \
-             can only be continued with the scene it started with (run.steps may change)",
-            path.display(),
-            hash,
-            header.scene_hash
-        );
-        anyhow::ensure!(
-            header.step < scene.steps,
-            "the run in {} is already at step {} of {}; give --steps to continue it further",
-            out.display(),
-            header.step,
-            scene.steps
-        );
-        let extra: Extra = serde_json::from_value(header.extra)
-            .with_context(|| format!("{}: unreadable run state", path.display()))?;
-        let mut manifest = Manifest::read(&out.join(MANIFEST)).map_err(anyhow::Error::msg)?;
-        manifest.start_session("resume", header.step, threads);
+        let (header, state): (_, EngineState) = untouched(checkpoint::read(&path).map_err(Into::into))?;
+        untouched(check_continuable(scene, out, &header, &hash))?;
+        let extra: Extra = untouched(
+            serde_json::from_value(header.extra.clone())
+                .with_context(|| format!("{}: unreadable run state", path.display())),
+        )?;
+        let mut manifest = untouched(Manifest::read(&out.join(MANIFEST)).map_err(anyhow::Error::msg))?;
+        let keep = untouched(
+            Recorder::check_resumable(out, &extra.recorder, header.step).map_err(Into::into),
+        )?;
+        let engine = untouched(Engine::restore(scene, state).map_err(Into::into))?;
         let dir = RunDir::reopen(out, scene, header.step)?;
-        let engine = Engine::restore(scene, state)?;
+        manifest.start_session("resume", header.step, threads);
         (
             engine,
             extra.run,
-            Some(extra.recorder),
+            Some((extra.recorder, keep)),
             extra.profile,
             extra.stress,
             manifest,
             dir,
         )
     } else {
+        let occupant = untouched(crate::rundir::occupant(out))?;
+        if let crate::rundir::Occupant::Other(name) = &occupant {
+            return Err(Untouched(anyhow::anyhow!(
+                "{} holds files that no plugflow run wrote (such as {name}); give an empty or new directory as --out",
+                out.display()
+            ))
+            .into());
+        }
+        // The lock file is the first thing written: only into a directory that is a run or nothing.
+        if out.is_dir() {
+            lock = Some(untouched(crate::rundir::lock(out))?);
+        }
+        let replaces = matches!(occupant, crate::rundir::Occupant::Run { .. });
+        if let crate::rundir::Occupant::Run { step } = occupant
+            && !how.force
+        {
+            return Err(Untouched(anyhow::anyhow!(
+                "{} already holds a run ({}); `plugflow resume {}` continues it, `--force` moves it aside to \
+                 {}.replaced and starts afresh",
+                out.display(),
+                step.map_or("without a checkpoint".to_string(), |s| format!("checkpoint at step {s}")),
+                out.display(),
+                out.display()
+            ))
+            .into());
+        }
+        // Set-up first (a packing may jam, a checkpoint may not fit): an old run is moved aside only then.
+        let engine = match how.initial {
+            None => Engine::new(scene).map_err(anyhow::Error::from),
+            Some(path) => checkpoint::read(path).map_err(Into::into).and_then(|(_, state)| {
+                Engine::from_state(scene, state)
+                    .with_context(|| format!("starting from {}", path.display()))
+            }),
+        };
+        // A run that is kept gets no error.txt of a set-up that never replaced it.
+        let engine = if replaces { untouched(engine)? } else { engine? };
+        if replaces {
+            let aside = crate::rundir::move_aside(out)?;
+            if !quiet {
+                eprintln!("moved the earlier run in {} to {}", out.display(), aside.display());
+            }
+            // The held lock went with the old run; this run takes the new directory's.
+            lock = None;
+        }
+        if lock.is_none() {
+            std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+            lock = Some(crate::rundir::lock(out)?);
+        }
         let dir = RunDir::create(out, scene)?;
         let _ = std::fs::remove_file(out.join(CHECKPOINT));
         let mut manifest = Manifest::new(&scene.text, &hash, scene.seed);
@@ -175,14 +276,6 @@ pub fn execute(
             scene.output.profile_bin_width,
             scene.species.len(),
         );
-        let engine = match initial {
-            None => Engine::new(scene)?,
-            Some(path) => {
-                let (_, state): (_, EngineState) = checkpoint::read(path)?;
-                Engine::from_state(scene, state)
-                    .with_context(|| format!("starting from {}", path.display()))?
-            }
-        };
         manifest.species = species_records(scene, &engine);
         manifest.free_volume = Some(scene.free_volume());
         if let Some(p) = engine.packing() {
@@ -205,6 +298,7 @@ pub fn execute(
         }
         (engine, RunState::default(), None, profile, StressAverage::default(), manifest, dir)
     };
+    let _lock = lock;
     manifest
         .write(&out.join(MANIFEST))
         .context("writing manifest.json")?;
@@ -215,8 +309,8 @@ pub fn execute(
         walls: scene.walls.is_some(),
         temperatures: scene.temperature_columns(),
     };
-    let recorder = match recorder_state {
-        Some(state) => Recorder::resume(out, &provenance, &names, state, engine.step_count())?,
+    let recorder = match resumed {
+        Some((state, keep)) => Recorder::resume(out, &provenance, &names, state, keep)?,
         None => {
             let walls = if scene.walls.is_some() {
                 Some(walls_batch(&engine, &frozen)?)
@@ -227,6 +321,7 @@ pub fn execute(
         }
     };
     let first = engine.step_count();
+    dir.retire_summary();
     let mut session = Session {
         scene,
         dir,
@@ -239,6 +334,8 @@ pub fn execute(
         hash,
         last: scene.steps,
         recording_seconds: 0.0,
+        manifest,
+        stop: how.stop,
     };
     let outcome = continue_run(
         &mut engine,
@@ -250,6 +347,28 @@ pub fn execute(
     session.progress.finish();
     let summary = match outcome {
         Ok(summary) => summary,
+        Err(plugflow_sim::SimError::Stopped { step, .. }) => {
+            // A signal: the step is whole, so the run stops as at a checkpoint and can be continued exactly.
+            let signal = how.stop.load(Ordering::SeqCst) as i32;
+            let name = signal_name(signal);
+            session.checkpoint(&engine, &run_state)?;
+            session.recorder.finish()?;
+            session.manifest.end_session(step);
+            if let Some(s) = session.manifest.sessions.last_mut() {
+                s.stopped_by = Some(name.clone());
+            }
+            session
+                .manifest
+                .write(&out.join(MANIFEST))
+                .context("writing manifest.json")?;
+            return Err(Interrupted {
+                signal,
+                name,
+                step,
+                dir: out.to_path_buf(),
+            }
+            .into());
+        }
         Err(e) => {
             // Keep what was recorded, up to the failing step: the files are made complete before giving up.
             let closed = session.recorder.finish();
@@ -266,8 +385,9 @@ pub fn execute(
     session.recorder.finish()?;
     session.checkpoint(&engine, &run_state)?;
     session.dir.write_profile(scene, &session.profile)?;
-    manifest.end_session(engine.step_count());
-    manifest
+    session.manifest.end_session(engine.step_count());
+    session
+        .manifest
         .write(&out.join(MANIFEST))
         .context("writing manifest.json")?;
     let r = session.recorder.state();
@@ -282,6 +402,41 @@ pub fn execute(
     });
     session.dir.write_summary(&summary, recording)?;
     Ok(summary)
+}
+
+/// Whether the checkpoint `header` in `out` can be continued with `scene` (same trajectory, steps left).
+fn check_continuable(
+    scene: &Scene,
+    out: &Path,
+    header: &checkpoint::CheckpointHeader,
+    hash: &str,
+) -> Result<()> {
+    anyhow::ensure!(
+        header.scene_hash == hash,
+        "{}: the checkpoint was written by a different scene (trajectory hash {} here, {} there); a run can \
+         only be continued with the scene it started with (run.steps may change)",
+        out.join(CHECKPOINT).display(),
+        hash,
+        header.scene_hash
+    );
+    anyhow::ensure!(
+        header.step < scene.steps,
+        "the run in {} is already at step {} of {}; give --steps to continue it further",
+        out.display(),
+        header.step,
+        scene.steps
+    );
+    Ok(())
+}
+
+/// A failure that left the run directory as it was (a refusal, a lock held elsewhere, damaged records): no
+/// error.txt is written into it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0:#}")]
+pub struct Untouched(pub anyhow::Error);
+
+fn untouched<T>(r: Result<T>) -> Result<T> {
+    r.map_err(|e| Untouched(e).into())
 }
 
 /// The resolved species for the manifest, with the particle counts of the engine as built.

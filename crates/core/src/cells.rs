@@ -50,9 +50,9 @@ const FORWARD: [[i32; 3]; 13] = {
 };
 
 impl CellGrid {
-    /// A grid for `simbox` whose cells are at least `min_size` wide. At least three cells per axis are needed so
-    /// that the 13 forward neighbours of a cell are distinct cells and no pair is seen twice.
-    pub fn new(simbox: &SimBox, min_size: f64) -> Result<Self, GeometryError> {
+    /// The cells per axis of a grid of cells at least `min_size` wide over `simbox`, without building it
+    /// (what a scene's validation needs to know, for a box of any size).
+    pub fn dims_for(simbox: &SimBox, min_size: f64) -> Result<[usize; 3], GeometryError> {
         let l = simbox.lengths();
         let mut n = [0usize; 3];
         for a in 0..3 {
@@ -66,6 +66,20 @@ impl CellGrid {
             }
             n[a] = cells as usize;
         }
+        Ok(n)
+    }
+
+    /// The widths of the cells of [`CellGrid::dims_for`] (as [`CellGrid::cell_widths`] gives them).
+    pub fn widths_for(simbox: &SimBox, dims: [usize; 3]) -> [f64; 3] {
+        let l = simbox.lengths();
+        [0, 1, 2].map(|a| 1.0 / (dims[a] as f64 / l[a]))
+    }
+
+    /// A grid for `simbox` whose cells are at least `min_size` wide. At least three cells per axis are needed so
+    /// that the 13 forward neighbours of a cell are distinct cells and no pair is seen twice.
+    pub fn new(simbox: &SimBox, min_size: f64) -> Result<Self, GeometryError> {
+        let l = simbox.lengths();
+        let n = Self::dims_for(simbox, min_size)?;
         let inv_size = [0, 1, 2].map(|a| n[a] as f64 / l[a]);
         let mut grid = Self {
             n,

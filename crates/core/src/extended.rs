@@ -44,6 +44,28 @@ impl ExtendedLists {
         point_cutoff: f64,
         skin: f64,
     ) -> Result<Self, GeometryError> {
+        let stencil = Self::stencil(simbox, &radius, &range, point_cutoff, skin)?;
+        Ok(Self {
+            radius,
+            range,
+            skin,
+            lengths: simbox.lengths(),
+            stencil,
+            with_points: PairSlots::empty(simbox),
+            between: PairSlots::empty(simbox),
+        })
+    }
+
+    /// The cells around a finite-size particle's cell that its point neighbours can be in, or why the box is
+    /// too small for the longest colloid range; allocates nothing (a scene's validation calls it for a box of
+    /// any size).
+    pub fn stencil(
+        simbox: &SimBox,
+        radius: &[f64],
+        range: &[f64],
+        point_cutoff: f64,
+        skin: f64,
+    ) -> Result<[usize; 3], GeometryError> {
         let n = radius.len();
         assert_eq!(range.len(), n * n, "one range per species pair");
         let lengths = simbox.lengths();
@@ -54,9 +76,8 @@ impl ExtendedLists {
             .map(|t| range[t])
             .fold(0.0, f64::max)
             + skin;
-        let grid = CellGrid::new(simbox, point_cutoff + skin)?;
-        let widths = grid.cell_widths();
-        let dims = grid.dims();
+        let dims = CellGrid::dims_for(simbox, point_cutoff + skin)?;
+        let widths = CellGrid::widths_for(simbox, dims);
         let mut stencil = [0; 3];
         for a in 0..3 {
             if longest >= 0.5 * lengths[a] {
@@ -76,15 +97,7 @@ impl ExtendedLists {
                 });
             }
         }
-        Ok(Self {
-            radius,
-            range,
-            skin,
-            lengths,
-            stencil,
-            with_points: PairSlots::empty(simbox),
-            between: PairSlots::empty(simbox),
-        })
+        Ok(stencil)
     }
 
     pub fn radii(&self) -> &[f64] {

@@ -63,13 +63,19 @@ impl std::ops::Deref for NeighborList {
 }
 
 impl NeighborList {
-    pub fn new(simbox: &SimBox, cutoff: f64, skin: f64) -> Result<Self, GeometryError> {
+    /// Whether a list of this cutoff and skin fits `simbox`, without building it.
+    pub fn check(simbox: &SimBox, cutoff: f64, skin: f64) -> Result<(), GeometryError> {
         if !(cutoff.is_finite() && cutoff > 0.0) {
             return Err(GeometryError::BadCutoff(cutoff));
         }
         if !(skin.is_finite() && skin >= 0.0) {
             return Err(GeometryError::BadSkin(skin));
         }
+        CellGrid::dims_for(simbox, cutoff + skin).map(|_| ())
+    }
+
+    pub fn new(simbox: &SimBox, cutoff: f64, skin: f64) -> Result<Self, GeometryError> {
+        Self::check(simbox, cutoff, skin)?;
         Ok(Self {
             cutoff,
             skin,

@@ -15,6 +15,7 @@
 //! reads them back and turns truncation or corruption into [`RecordError`]s that say what is wrong.
 
 pub mod frame;
+pub mod integrity;
 pub mod manifest;
 pub mod reader;
 pub mod writer;
@@ -45,6 +46,16 @@ pub enum RecordError {
         path: PathBuf,
         readable: usize,
         message: String,
+    },
+    #[error(
+        "{dir}: the records up to the checkpoint at step {step} are damaged, so the run cannot be continued \
+         (nothing was changed): {problems}. `plugflow verify` lists every problem; restore the files from a \
+         copy, or start afresh with `plugflow simulate --force`"
+    )]
+    Damaged {
+        dir: PathBuf,
+        step: u64,
+        problems: String,
     },
 }
 

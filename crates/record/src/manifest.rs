@@ -16,6 +16,10 @@ pub struct Session {
     pub last_step: Option<u64>,
     pub threads: usize,
     pub code_revision: String,
+    /// Why the session stopped before its last step, when a signal stopped it (`SIGTERM`, …); it ended with a
+    /// checkpoint at `last_step`, from which `plugflow resume` continues.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped_by: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -38,6 +42,20 @@ pub struct Manifest {
     #[serde(default)]
     pub free_volume: Option<f64>,
     pub sessions: Vec<Session>,
+    /// The records as of the last checkpoint, for `plugflow verify` and the analysis to check the files against.
+    #[serde(default)]
+    pub records: Records,
+}
+
+/// What the recorder had closed at the last checkpoint.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Records {
+    /// The step of the checkpoint.
+    pub step: u64,
+    /// Frames recorded up to it (in `particles.parquet/` and on `/particles` in `trajectory.mcap`).
+    pub frames: u64,
+    /// Every closed file with its size and CRC-32 (runs recorded before this was added have none).
+    pub files: Vec<crate::integrity::RecordedFile>,
 }
 
 /// One species of a run, in declaration order (its index is the `species` column of the frames).
@@ -84,6 +102,7 @@ impl Manifest {
             species: Vec::new(),
             free_volume: None,
             sessions: Vec::new(),
+            records: Records::default(),
         }
     }
 
@@ -96,6 +115,7 @@ impl Manifest {
             last_step: None,
             threads,
             code_revision: code_revision(),
+            stopped_by: None,
         });
     }
 

@@ -54,6 +54,13 @@ pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, RecordError> {
     Ok(out)
 }
 
+/// Opens a Parquet file as far as its footer (metadata), without decoding data.
+pub fn parquet_footer(path: &Path) -> Result<(), RecordError> {
+    let file = std::fs::File::open(path).map_err(|e| RecordError::io(path, e))?;
+    ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| RecordError::parquet(path, e))?;
+    Ok(())
+}
+
 /// Every batch of every part of a dataset directory (`particles.parquet/`, `thermo.parquet/`).
 pub fn read_dataset(dir: &Path) -> Result<Vec<RecordBatch>, RecordError> {
     let mut out = Vec::new();

@@ -24,6 +24,7 @@ use plugflow_sim::thermo::ThermoSample;
 use serde::{Deserialize, Serialize};
 
 use crate::RecordError;
+use crate::integrity::{self, RecordedFile};
 use crate::frame::{self, Frame};
 use crate::reader;
 
@@ -43,6 +44,10 @@ pub struct RecorderState {
     /// Bytes of closed particle parts, for the bytes-per-particle-frame figure.
     pub particle_bytes: u64,
     pub particle_rows: u64,
+    /// Every closed file with its size and CRC-32, in the order closed (empty in runs recorded before it was
+    /// added: their parts are then only checked for being there and readable).
+    #[serde(default)]
+    pub files: Vec<RecordedFile>,
 }
 
 /// What goes into every file's metadata: the scene as run, the units of the columns, and the manifest.
@@ -107,16 +112,24 @@ impl PartitionedParquet {
         Ok(())
     }
 
-    /// Closes the open part, if any, under its final name; returns its size in bytes.
-    fn close_part(&mut self) -> Result<u64, RecordError> {
+    /// Closes the open part, if any, under its final name; returns its record (size and CRC-32).
+    fn close_part(&mut self) -> Result<Option<RecordedFile>, RecordError> {
         let Some((w, partial)) = self.writer.take() else {
-            return Ok(0);
+            return Ok(None);
         };
         w.close().map_err(|e| RecordError::parquet(&partial, e))?;
-        let done = self.dir.join(format!("part-{:05}.parquet", self.next_part));
+        let name = format!("part-{:05}.parquet", self.next_part);
+        let done = self.dir.join(&name);
         std::fs::rename(&partial, &done).map_err(|e| RecordError::io(&done, e))?;
         self.next_part += 1;
-        Ok(std::fs::metadata(&done).map(|m| m.len()).unwrap_or(0))
+        // The checksum is taken from the file as it lies on disk, so that it also vouches for what was written.
+        let (bytes, crc32) = integrity::checksum(&done)?;
+        let dataset = self.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        Ok(Some(RecordedFile {
+            path: format!("{dataset}/{name}"),
+            bytes,
+            crc32,
+        }))
     }
 }
 
@@ -340,6 +353,7 @@ impl Recorder {
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect();
             write_single_parquet(&dir.join("walls.parquet"), &batch, meta, &units)?;
+            r.state.files.push(integrity::record(dir, "walls.parquet")?);
             let bytes =
                 reader::arrow_stream_bytes(&batch).map_err(|e| RecordError::arrow(dir, e))?;
             if let Some(m) = &mut r.mcap {
@@ -350,14 +364,15 @@ impl Recorder {
         Ok(r)
     }
 
-    /// A recorder continuing the run in `dir` from a checkpoint at `step` with recorder `state`: later parts and
-    /// messages are dropped, then writing goes on.
+    /// A recorder continuing the run in `dir` from a checkpoint with recorder `state`, keeping the MCAP
+    /// messages `keep` that [`Recorder::check_resumable`] returned: later parts and messages are dropped, then
+    /// writing goes on.
     pub fn resume(
         dir: &Path,
         meta: &Provenance,
         species: &[String],
         state: RecorderState,
-        step: u64,
+        keep: Vec<reader::OwnedMessage>,
     ) -> Result<Self, RecordError> {
         for (name, keep) in [
             ("particles.parquet", state.particle_parts),
@@ -365,8 +380,54 @@ impl Recorder {
         ] {
             drop_parts_from(&dir.join(name), keep)?;
         }
-        let keep = reader::mcap_prefix(&dir.join("trajectory.mcap"), step)?;
         Self::open(dir, meta, species, state, keep)
+    }
+
+    /// Checks that the records a checkpoint at `step` with recorder `state` points at are whole: every closed
+    /// file there with its recorded size and CRC-32, and the MCAP file readable (chunk CRCs checked) with all
+    /// of the checkpoint's frames. Returns the MCAP messages to keep; changes nothing.
+    pub fn check_resumable(
+        dir: &Path,
+        state: &RecorderState,
+        step: u64,
+    ) -> Result<Vec<reader::OwnedMessage>, RecordError> {
+        let mut problems: Vec<String> = integrity::check_all(dir, &state.files)
+            .iter()
+            .map(|d| d.to_string())
+            .collect();
+        if state.files.is_empty() {
+            // A run recorded before the checksums: its parts must at least be there and have their footers.
+            for (name, parts) in [
+                ("particles.parquet", state.particle_parts),
+                ("thermo.parquet", state.thermo_parts),
+            ] {
+                for k in 0..parts {
+                    let path = dir.join(name).join(format!("part-{k:05}.parquet"));
+                    if let Err(e) = reader::parquet_footer(&path) {
+                        problems.push(e.to_string());
+                    }
+                }
+            }
+        }
+        let mcap = dir.join("trajectory.mcap");
+        let keep = reader::mcap_prefix(&mcap, step)?;
+        let frames = keep.iter().filter(|m| m.topic == PARTICLES_TOPIC).count() as u64;
+        if frames != state.frames {
+            problems.push(format!(
+                "{}: {frames} of the {} frames up to step {step} are readable (a chunk is corrupt or missing)",
+                mcap.display(),
+                state.frames
+            ));
+        }
+        if problems.is_empty() {
+            Ok(keep)
+        } else {
+            Err(RecordError::Damaged {
+                dir: dir.to_path_buf(),
+                step,
+                problems: problems.join("; "),
+            })
+        }
     }
 
     fn open(
@@ -446,13 +507,14 @@ impl Recorder {
             self.thermo.write(&batch)?;
             self.thermo_rows.clear();
         }
-        if self.thermo.close_part()? > 0 {
+        if let Some(file) = self.thermo.close_part()? {
             self.state.thermo_parts = self.thermo.next_part;
+            self.state.files.push(file);
         }
-        let bytes = self.particles.close_part()?;
-        if bytes > 0 {
+        if let Some(file) = self.particles.close_part()? {
             self.state.particle_parts = self.particles.next_part;
-            self.state.particle_bytes += bytes;
+            self.state.particle_bytes += file.bytes;
+            self.state.files.push(file);
         }
         if let Some(m) = &mut self.mcap {
             m.writer

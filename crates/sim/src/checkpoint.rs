@@ -124,19 +124,24 @@ pub fn read(path: &Path) -> Result<(CheckpointHeader, EngineState), CheckpointEr
             })
         };
     }
-    let json_len = u64::from_le_bytes(eight(&buf[16..24])) as usize;
+    // Lengths come from the file: checked arithmetic, so that a corrupt length is an error and never a panic.
+    let json_len = usize::try_from(u64::from_le_bytes(eight(&buf[16..24]))).unwrap_or(usize::MAX);
     let header_end = 24usize.saturating_add(json_len);
-    if buf.len() < header_end + 32 {
-        return Err(truncated(header_end + 32));
+    if buf.len().saturating_sub(32) < header_end {
+        return Err(truncated(header_end.saturating_add(32)));
     }
     let header: CheckpointHeader =
         serde_json::from_slice(&buf[24..header_end]).map_err(|e| CheckpointError::Header {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-    let n = header.particles as usize;
-    let k = header.species as usize;
-    let need = header_end + n * (4 + 2 + 12 * 8) + k * 8 + 48 + 32;
+    let n = usize::try_from(header.particles).unwrap_or(usize::MAX);
+    let k = usize::try_from(header.species).unwrap_or(usize::MAX);
+    let need = n
+        .checked_mul(4 + 2 + 12 * 8)
+        .and_then(|b| b.checked_add(k.checked_mul(8)?))
+        .and_then(|b| b.checked_add(header_end + 48 + 32))
+        .unwrap_or(usize::MAX);
     if buf.len() != need {
         return Err(truncated(need));
     }

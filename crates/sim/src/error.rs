@@ -31,4 +31,7 @@ pub enum SimError {
     Checkpoint { message: String },
     #[error("observer failed at step {step}: {message}")]
     Observer { step: u64, message: String },
+    /// The observer asked the loop to stop (a signal): not a failure of the run, which can be continued.
+    #[error("stopped at step {step} by {reason}")]
+    Stopped { step: u64, reason: String },
 }

@@ -32,6 +32,11 @@ pub trait Observer {
     fn step_done(&mut self, _engine: &Engine, _state: &RunState) -> Result<(), String> {
         Ok(())
     }
+    /// Asked after every completed step (after `step_done`): a reason to stop the loop there (a signal), which
+    /// ends it with [`SimError::Stopped`] and leaves the engine at that step, whole.
+    fn stop_requested(&mut self) -> Option<String> {
+        None
+    }
 }
 
 /// What the run loop carries from step to step besides the engine: the samples of the means so far and the
@@ -249,6 +254,11 @@ pub fn continue_run(
             .step_done(engine, state)
             .map_err(|message| SimError::Observer { step, message })?;
         observer.progress(step - first, steps);
+        if step < last
+            && let Some(reason) = observer.stop_requested()
+        {
+            return Err(SimError::Stopped { step, reason });
+        }
     }
     let wall = started.elapsed().as_secs_f64();
     let n = engine.particles().len();

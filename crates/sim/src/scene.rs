@@ -45,6 +45,9 @@ fn default_equilibration() -> f64 {
 fn default_blocks() -> usize {
     10
 }
+/// The shortest wall wavelength a scene may ask for (r_c).
+pub const MIN_WAVELENGTH: f64 = 1.0;
+
 fn default_profile_bin_width() -> f64 {
     0.5
 }
@@ -163,7 +166,19 @@ pub struct WallsSection {
 #[serde(deny_unknown_fields)]
 pub struct BoxSection {
     /// Edge lengths [L_x, L_y, L_z] of the periodic box, in r_c.
+    #[serde(deserialize_with = "three_numbers")]
     pub lengths: [f64; 3],
+}
+
+/// Exactly three numbers (serde's array reader would drop a fourth without a word).
+fn three_numbers<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v: Vec<f64> = Deserialize::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "expected three numbers [L_x, L_y, L_z], got {} ({v:?})",
+            v.len()
+        ))
+    })
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -813,6 +828,22 @@ impl Scene {
                 ));
             }
             declared.push(pair);
+            // The pair's stress columns are s_<a>_<b>_…: two different pairs must not share one (a_b + c and
+            // a + b_c would be summed into one class without a word).
+            let (a, b) = (si.min(sj), si.max(sj));
+            let class = format!("{}_{}", species[a].name, species[b].name);
+            if let Some((_, x, y)) = declared.iter().find(|(_, x, y)| {
+                (*x, *y) != (a, b) && format!("{}_{}", species[*x].name, species[*y].name) == class
+            }) {
+                return Err(bad(
+                    &key("species"),
+                    format!(
+                        "{} – {} and {} – {} would both be recorded as the stress class s_{class}_*: rename a \
+                         species so that the names joined by `_` differ",
+                        names[0], names[1], species[*x].name, species[*y].name
+                    ),
+                ));
+            }
             if species[si].frozen && species[sj].frozen {
                 return Err(bad(
                     &key("species"),
@@ -929,7 +960,7 @@ impl Scene {
         let radius: Vec<f64> = species.iter().map(|s| s.radius).collect();
         let ranges = NeighborRanges::new(&radius, &pairs, &contacts);
         ranges
-            .lists(&simbox, skin)
+            .check(&simbox, skin)
             .map_err(|e| SimError::Geometry(e, path.to_path_buf()))?;
 
         let body = match &file.body_force {
@@ -1099,6 +1130,17 @@ impl Scene {
                 format!("must be positive and at most L_y, got {width}"),
             ));
         }
+        // The profile holds 5 sums per bin and species; finer than 10⁵ bins resolves nothing the run has.
+        if simbox.lengths()[1] / width > 1e5 {
+            return Err(bad(
+                "output.profile_bin_width",
+                format!(
+                    "{width} gives {:.3e} bins over L_y = {}: at most 100000",
+                    simbox.lengths()[1] / width,
+                    simbox.lengths()[1]
+                ),
+            ));
+        }
         let output = OutputSettings {
             profile_bin_width: width,
             frame_interval: o.frame_interval,
@@ -1164,6 +1206,15 @@ impl NeighborRanges {
             radius: radius.to_vec(),
             range,
         }
+    }
+
+    /// Whether the box can hold the lists these ranges need, without building them.
+    pub fn check(&self, simbox: &SimBox, skin: f64) -> Result<(), plugflow_core::GeometryError> {
+        plugflow_core::NeighborList::check(simbox, self.point_cutoff, skin)?;
+        if self.radius.iter().any(|&r| r > 0.0) {
+            plugflow_core::ExtendedLists::stencil(simbox, &self.radius, &self.range, self.point_cutoff, skin)?;
+        }
+        Ok(())
     }
 
     /// The neighbour list these ranges need (with its extended lists if a species has a radius).
@@ -1240,6 +1291,16 @@ fn validate_channel(
             return Err(bad(
                 "walls.wavelength",
                 format!("must be positive and finite, got {l}"),
+            ));
+        }
+        // The frozen points of the wall are about ρ^(-1/3) ≈ 0.7 r_c apart: a shorter wavelength is a surface
+        // they cannot draw (and millions of periods would take the set-up minutes to find out).
+        if l < MIN_WAVELENGTH {
+            return Err(bad(
+                "walls.wavelength",
+                format!(
+                    "{l} is shorter than {MIN_WAVELENGTH} r_c, finer than the wall points' spacing can resolve"
+                ),
             ));
         }
         let periods = lx / l;

@@ -1,0 +1,302 @@
+//! Run directories that defend themselves (issue 16), through the binary as a user (or a batch system) drives it:
+//!
+//! - a run is never overwritten without `--force`, and `--force` moves it aside only after the new run's set-up
+//!   succeeded; a second writer is refused while the first holds the lock;
+//! - SIGINT, SIGTERM and SIGHUP stop a run at the end of a step with a checkpoint, and `resume` then ends
+//!   bit-identical to the uninterrupted run;
+//! - damaged records (a flipped byte, a truncated or deleted part, a corrupt MCAP chunk, an edited scene) are
+//!   refused by `resume` (nothing changed), named by `verify`, and refused by the analysis;
+//! - options, scenes and pipelines outside their domain get a clear error and never a panic.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_plugflow");
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plugflow-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir.with_extension("replaced"));
+    dir
+}
+
+/// The standard fluid in an 8³ box (1 536 particles): about 2 000 steps a second on one thread.
+fn fluid(steps: u64) -> Vec<String> {
+    [
+        repo().join("pipelines/scenes/fluid.toml").display().to_string(),
+        "--set".into(),
+        "box.lengths=[8,8,8]".into(),
+        "--steps".into(),
+        steps.to_string(),
+        "--set".into(),
+        "output.frame_interval=100".into(),
+        "--set".into(),
+        "output.checkpoint_interval=1000".into(),
+        "--quiet".into(),
+        "--threads".into(),
+        "1".into(),
+    ]
+    .into()
+}
+
+fn plugflow(args: &[String]) -> Output {
+    Command::new(BIN).args(args).output().expect("run plugflow")
+}
+
+fn ok(args: &[String]) -> Output {
+    let out = plugflow(args);
+    assert!(out.status.success(), "plugflow {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+/// Runs plugflow expecting a clean failure (an error message, no panic), and returns what it said.
+fn refused(args: &[String]) -> String {
+    let out = plugflow(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "plugflow {args:?} should have failed");
+    assert!(!err.contains("panicked"), "plugflow {args:?} panicked:\n{err}");
+    err
+}
+
+fn args(words: &[&str]) -> Vec<String> {
+    words.iter().map(|s| s.to_string()).collect()
+}
+
+fn simulate(out: &Path, steps: u64, extra: &[&str]) -> Vec<String> {
+    let mut a = args(&["simulate"]);
+    a.extend(fluid(steps));
+    a.extend(args(&["--out", out.to_str().expect("path")]));
+    a.extend(args(extra));
+    a
+}
+
+fn state(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("summary");
+    v["state_sha256"].as_str().expect("state_sha256").to_string()
+}
+
+/// Every file under `dir` (but the lock) with its contents: what "left as it was" means.
+fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("dir").flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.file_name().is_some_and(|n| n != ".lock") {
+                out.insert(p.strip_prefix(dir).expect("inside").to_path_buf(), std::fs::read(&p).expect("file"));
+            }
+        }
+    }
+    out
+}
+
+fn wait_for(path: &Path) {
+    let started = Instant::now();
+    while !path.exists() {
+        assert!(started.elapsed() < Duration::from_secs(120), "{} never appeared", path.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_run_is_never_overwritten_without_force_and_force_moves_it_aside_after_the_set_up() {
+    let dir = scratch("force");
+    ok(&simulate(&dir, 300, &[]));
+    let first = contents(&dir);
+    let first_state = state(&dir);
+
+    // Again into the same directory: refused, nothing changed.
+    let err = refused(&simulate(&dir, 300, &["--seed", "5"]));
+    assert!(err.contains("already holds a run (checkpoint at step 300)") && err.contains("--force"), "{err}");
+    assert_eq!(contents(&dir), first, "a refused simulate changed the run");
+
+    // --force with a set-up that fails (a checkpoint of another box): the run stays, no error.txt is added.
+    let other = scratch("force-other");
+    let mut small = simulate(&other, 10, &[]);
+    small[3] = "box.lengths=[6,6,6]".into();
+    ok(&small);
+    let from = other.join("checkpoint.bin");
+    let err = refused(&simulate(&dir, 300, &["--force", "--initial", from.to_str().expect("path")]));
+    assert!(err.contains("starting from"), "{err}");
+    assert_eq!(contents(&dir), first, "a failed --force set-up changed the run");
+    assert!(!dir.with_extension("replaced").exists());
+
+    // --force from the run's own checkpoint: read first, then the old run moves aside whole.
+    let own = dir.join("checkpoint.bin");
+    ok(&simulate(&dir, 400, &["--force", "--initial", own.to_str().expect("path")]));
+    let aside = dir.with_extension("replaced");
+    assert_eq!(contents(&aside), first, "the moved-aside run is not the old run");
+    assert_eq!(state(&aside), first_state);
+    assert_ne!(state(&dir), first_state);
+
+    // A directory of someone else's files is never taken.
+    let foreign = scratch("foreign");
+    std::fs::create_dir_all(&foreign).expect("mkdir");
+    std::fs::write(foreign.join("notes.txt"), "mine").expect("write");
+    let err = refused(&simulate(&foreign, 10, &["--force"]));
+    assert!(err.contains("holds files that no plugflow run wrote (such as notes.txt)"), "{err}");
+    assert_eq!(std::fs::read_dir(&foreign).expect("dir").count(), 1);
+    for d in [dir, aside, other, foreign] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_second_writer_is_refused_and_each_signal_stops_the_run_with_a_checkpoint_it_resumes_from_exactly() {
+    let steps = 8000;
+    let reference = scratch("signal-reference");
+    ok(&simulate(&reference, steps, &[]));
+    let want = state(&reference);
+    for (signal, status) in [("TERM", 143), ("INT", 130), ("HUP", 129)] {
+        let dir = scratch(&format!("signal-{signal}"));
+        let mut child = Command::new(BIN).args(simulate(&dir, steps, &[])).spawn().expect("spawn");
+        wait_for(&dir.join("checkpoint.bin"));
+        if signal == "TERM" {
+            // While it runs, nobody else may write the directory.
+            let err = refused(&simulate(&dir, steps, &["--force"]));
+            assert!(err.contains("is being written by another plugflow (pid"), "{err}");
+            let err = refused(&args(&["resume", dir.to_str().expect("path"), "--quiet"]));
+            assert!(err.contains("is being written by another plugflow"), "{err}");
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        let kill = Command::new("kill").args([format!("-{signal}"), child.id().to_string()]).status();
+        assert!(kill.expect("kill").success());
+        let exit = child.wait().expect("wait");
+        assert_eq!(exit.code(), Some(status), "SIG{signal}: exit status");
+        assert!(!dir.join("summary.json").exists(), "SIG{signal} came after the run ended; lengthen it");
+        let manifest = std::fs::read_to_string(dir.join("manifest.json")).expect("manifest");
+        assert!(manifest.contains(&format!("\"stopped_by\": \"SIG{signal}\"")), "{manifest}");
+        let verify = ok(&args(&["verify", dir.to_str().expect("path")]));
+        assert!(String::from_utf8_lossy(&verify.stdout).contains("every recorded file is whole"));
+        ok(&args(&["resume", dir.to_str().expect("path"), "--quiet", "--threads", "2"]));
+        assert_eq!(state(&dir), want, "SIG{signal}: the resumed run differs from the uninterrupted one");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    let _ = std::fs::remove_dir_all(reference);
+}
+
+#[test]
+fn damaged_records_are_refused_by_resume_named_by_verify_and_refused_by_the_analysis() {
+    let good = scratch("damage-good");
+    ok(&simulate(&good, 3000, &[]));
+    let dir = scratch("damage");
+    let flip = |path: &Path, at: f64| {
+        let mut b = std::fs::read(path).expect("read");
+        let k = (b.len() as f64 * at) as usize;
+        b[k] ^= 0x10;
+        std::fs::write(path, b).expect("write");
+    };
+    type Damage = Box<dyn Fn(&Path)>;
+    let damages: Vec<(&str, Damage, &str)> = vec![
+        ("a flipped byte in a particle part", Box::new(move |d: &Path| flip(&d.join("particles.parquet/part-00001.parquet"), 0.5)),
+         "part-00001.parquet: its CRC-32 is"),
+        ("a truncated thermo part", Box::new(|d: &Path| {
+            let p = d.join("thermo.parquet/part-00000.parquet");
+            let b = std::fs::read(&p).expect("read");
+            std::fs::write(&p, &b[..b.len() - 10]).expect("write");
+        }), "part-00000.parquet: "),
+        ("a deleted particle part", Box::new(|d: &Path| {
+            std::fs::remove_file(d.join("particles.parquet/part-00002.parquet")).expect("rm");
+        }), "part-00002.parquet: missing"),
+        ("a corrupt MCAP chunk", Box::new(move |d: &Path| flip(&d.join("trajectory.mcap"), 0.3)),
+         "trajectory.mcap: "),
+    ];
+    for (what, damage, expected) in &damages {
+        let _ = std::fs::remove_dir_all(&dir);
+        let copy = Command::new("cp").args(["-r", good.to_str().expect("p"), dir.to_str().expect("p")]).status();
+        assert!(copy.expect("cp").success());
+        damage(&dir);
+        let before = contents(&dir);
+        let err = refused(&args(&["resume", dir.to_str().expect("path"), "--steps", "4000", "--quiet"]));
+        assert!(err.contains("are damaged, so the run cannot be continued (nothing was changed)"), "{what}: {err}");
+        assert!(err.contains(expected), "{what}: expected …{expected}… in {err}");
+        assert_eq!(contents(&dir), before, "{what}: the refused resume changed the run");
+        let verify = plugflow(&args(&["verify", dir.to_str().expect("path")]));
+        assert_eq!(verify.status.code(), Some(1), "{what}: verify should fail");
+        let report = String::from_utf8_lossy(&verify.stdout).into_owned();
+        assert!(report.contains("DAMAGED") && report.contains(expected), "{what}: {report}");
+        if what.contains("part") {
+            let err = refused(&args(&["analyze", "bins", dir.to_str().expect("path"), "--out", "/dev/null/x"]));
+            assert!(err.contains("is damaged") || err.contains("recorded by the run, but"), "{what}: {err}");
+        }
+    }
+    // An edited scene.toml: the analysis and verify say it is not the scene the run ran.
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(Command::new("cp").args(["-r", good.to_str().expect("p"), dir.to_str().expect("p")]).status().expect("cp").success());
+    let scene = dir.join("scene.toml");
+    let text = std::fs::read_to_string(&scene).expect("scene");
+    std::fs::write(&scene, text.replacen("kT = 1.0", "kT = 1.5", 1)).expect("edit");
+    let err = refused(&args(&["analyze", "bins", dir.to_str().expect("path")]));
+    assert!(err.contains("is not the scene this run ran"), "{err}");
+    let verify = plugflow(&args(&["verify", dir.to_str().expect("path")]));
+    assert!(String::from_utf8_lossy(&verify.stdout).contains("scene.toml: SHA-256"), "verify missed the edit");
+    // The undamaged run verifies, and extends.
+    ok(&args(&["verify", good.to_str().expect("path")]));
+    ok(&args(&["resume", good.to_str().expect("path"), "--steps", "3500", "--quiet"]));
+    for d in [good, dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
+    let run = scratch("domain");
+    ok(&simulate(&run, 200, &[]));
+    let r = run.to_str().expect("path");
+    for (words, expected) in [
+        (vec!["analyze", "bins", r, "--offset", "nan"], "invalid value 'nan' for '--offset <OFFSET>': not a finite number"),
+        (vec!["analyze", "bins", r, "--offset", "inf"], "not a finite number"),
+        (vec!["analyze", "bins", r, "--width", "1e-9"], "bins over the box's 8 along y: at most 100000"),
+        (vec!["analyze", "bins", r, "--width", "0"], "'--width <WIDTH>': must be above 0"),
+        (vec!["analyze", "bins", r, "--blocks", "0"], "'--blocks <BLOCKS>': must be at least 2"),
+        (vec!["analyze", "channel", r, "--plug-tolerance=-1"], "'--plug-tolerance <PLUG_TOLERANCE>': must lie strictly between 0 and 1"),
+        (vec!["analyze", "channel", r, "--factor", "1.5"], "'--factor <FACTOR>'"),
+        (vec!["analyze", "fluid", r, "--bin=-0.1"], "'--bin <BIN>': must be above 0"),
+    ] {
+        let err = refused(&args(&words));
+        assert!(err.contains(expected), "{words:?}: expected …{expected}… in {err}");
+    }
+    // A scene far larger than memory is refused before any allocation.
+    let big = scratch("big");
+    let mut a = simulate(&big, 10, &[]);
+    a[3] = "box.lengths=[700,700,700]".into();
+    let started = Instant::now();
+    let err = refused(&a);
+    assert!(err.contains("particles need about") && err.contains("GB available"), "{err}");
+    assert!(started.elapsed() < Duration::from_secs(10), "the size check came late");
+    assert!(!big.exists(), "a refused scene left a directory");
+
+    // Pipeline names go into paths and the Makefile: only plain words.
+    let pipelines = scratch("pipelines");
+    std::fs::create_dir_all(&pipelines).expect("mkdir");
+    let scene = repo().join("pipelines/scenes/fluid.toml");
+    for (name, expected) in [
+        ("../escape", "`../escape` is not a usable name"),
+        ("x;touch hacked", "`x;touch hacked` is not a usable name"),
+        ("$(shell id)", "is not a usable name"),
+        (".hidden", "not starting with `.` or `-`"),
+    ] {
+        let file = pipelines.join("p.toml");
+        std::fs::write(
+            &file,
+            format!("title = \"t\"\n[[run]]\nname = \"{name}\"\nscene = \"{}\"\n", scene.display()),
+        )
+        .expect("write");
+        let data = pipelines.join("data");
+        let err = refused(&args(&["pipeline", "plan", file.to_str().expect("p"), "--data", data.to_str().expect("p")]));
+        assert!(err.contains(expected), "{name}: {err}");
+        assert!(!data.exists(), "{name}: a refused plan wrote files");
+    }
+    for d in [run, pipelines] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
