@@ -49,9 +49,14 @@ export PIPELINE PIPELINE_FILE PIPELINE_DATA PIPELINE_REPORTS
 # sensitivity pipeline's runs); every `make figures` draws their report too (seconds) and the pipeline's page
 # carries their tables.
 PAPER_SCALE := data/paper-scale
-figures: $(BIN) ## run the pipeline (PIPELINE=quick by default; PIPELINE=paper, sensitivity, validation) and write its report, with the committed paper-scale runs' report beside it
+BACKEND ?= make
+figures: $(BIN) ## run the pipeline (PIPELINE=quick by default; PIPELINE=paper, sensitivity, validation) and write its report, with the committed paper-scale runs' report beside it; BACKEND=slurm submits it to SLURM
+ifeq ($(BACKEND),slurm)
+	@$(MAKE) --no-print-directory submit
+else
 	@start=$$(date +%s); $(MAKE) --no-print-directory -j$(JOBS) pipeline $(PAPER_SCALE_REPORT) && \
 	  echo "plugflow: pipeline $(PIPELINE) done in $$(( $$(date +%s) - start )) s (build excluded): $(PIPELINE_REPORTS)/report.md, $(PIPELINE_REPORTS)/index.html"
+endif
 
 # The committed paper-scale report: redrawn when its tables or the binary change.
 PAPER_SCALE_REPORT := $(if $(wildcard $(PAPER_SCALE)/plan.json),reports/paper-scale/index.html)
@@ -73,8 +78,9 @@ ENGINE_SOURCES = $(shell find crates/core crates/forces crates/sim crates/record
 ANALYSIS_SOURCES = $(shell find crates/analysis -name '*.rs' -o -name Cargo.toml | sort) crates/cli/src/analyze.rs Cargo.lock
 stamp = $(shell mkdir -p $(dir $(1)); h=$$(cat $(2) | sha256sum | cut -c1-16); [ "$$(cat $(1) 2>/dev/null)" = "$$h" ] || echo $$h > $(1))
 
-# The rules of the pipeline exist only once it is planned; only the inner make (goal `pipeline`) reads them.
-ifneq ($(filter pipeline,$(MAKECMDGOALS)),)
+# The rules of the pipeline exist only once it is planned; only the inner make (goal `pipeline` or `submit`, or
+# PIPELINE_RULES=1) reads them.
+ifneq ($(filter pipeline submit,$(MAKECMDGOALS))$(PIPELINE_RULES),)
 $(call stamp,$(ENGINE_STAMP),$(ENGINE_SOURCES))
 $(call stamp,$(ANALYSIS_STAMP),$(ANALYSIS_SOURCES))
 include $(PLAN_MK)
@@ -85,6 +91,16 @@ $(PLAN_MK): $(PIPELINE_FILE) $(BIN)
 
 .PHONY: pipeline
 pipeline: $(PLAN_MK) $(PIPELINE_REPORT)
+
+# BACKEND=slurm: the runs make would remake (its own dry run says which) go to SLURM as job arrays, and a job
+# after them runs this Makefile for the analyses, figures and report (docs/pipelines.md). SUBMIT_ARGS are passed
+# on (--partition P, --account A, --time-limit MIN, --dry-run).
+.PHONY: submit
+submit: $(PLAN_MK)
+	@stale=$$($(MAKE) -n --no-print-directory PIPELINE_RULES=1 $(PIPELINE_RUN_TARGETS) 2>/dev/null | \
+	  sed -n "s/^echo 'simulate \([^ ']*\).*/\1/p"); \
+	$(BIN) pipeline submit --plan $(PIPELINE_DATA)/plan.json $(SUBMIT_ARGS) \
+	  --make "$(MAKE) --no-print-directory PIPELINE=$(PIPELINE) PIPELINE_FILE=$(PIPELINE_FILE) PIPELINE_DATA=$(PIPELINE_DATA) PIPELINE_REPORTS=$(PIPELINE_REPORTS)" $$stale
 
 WALLS := planar sinusoid sawtooth square
 reports/walls/walls-planar.png: $(SCENES)/channel-fluid.toml $(BIN)

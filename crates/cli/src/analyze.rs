@@ -291,8 +291,7 @@ struct ChannelOptions {
 /// The bin and channel specs that `analyze channel ARGS` would use: one reading of the options, so that the
 /// speed–accuracy scan analyses its runs exactly as the pipeline's analyses do.
 pub fn channel_specs(args: &[String]) -> Result<(BinSpec, ChannelSpec)> {
-    // clap takes the first word for the program's name.
-    let o = ChannelOptions::try_parse_from(std::iter::once("channel").chain(args.iter().map(String::as_str)))?;
+    let o = ChannelOptions::try_parse_from(args)?;
     Ok((o.bins.spec(), o.channel.spec()))
 }
 

@@ -15,6 +15,7 @@ mod study;
 mod progress;
 mod rundir;
 mod session;
+mod slurm;
 mod verify;
 
 use std::path::{Path, PathBuf};
@@ -131,6 +132,39 @@ enum Command {
 
 #[derive(Subcommand)]
 enum PipelineAction {
+    /// Submit a planned pipeline's runs to SLURM as job arrays (one task per run, requeued from its checkpoint
+    /// when its time limit nears) and its analyses, figures and report as a job after them. `make figures
+    /// BACKEND=slurm` plans the pipeline, asks make which runs are stale and calls this (docs/pipelines.md).
+    Submit {
+        /// The plan (DATA/plan.json).
+        #[arg(long)]
+        plan: PathBuf,
+        /// The runs to submit (those make would remake); the others are left alone.
+        runs: Vec<String>,
+        #[arg(long)]
+        partition: Option<String>,
+        #[arg(long)]
+        account: Option<String>,
+        /// Minutes per task (default: twice the cost estimate, see docs/pipelines.md).
+        #[arg(long)]
+        time_limit: Option<u64>,
+        /// Seconds before the time limit at which a task checkpoints and requeues itself.
+        #[arg(long, default_value_t = 120)]
+        warning: u64,
+        /// The make command the report job runs (with this pipeline's variables).
+        #[arg(long, default_value = "make")]
+        make: String,
+        /// Write the job scripts and say what would be submitted, submit nothing.
+        #[arg(long)]
+        dry_run: bool,
+    },
+    /// Say per run of a planned pipeline what its directory shows: done, running (with its progress), stopped
+    /// at a checkpoint, failed (with plugflow's message), queued or not started; whichever backend ran it.
+    Status {
+        /// The plan (DATA/plan.json).
+        #[arg(long)]
+        plan: PathBuf,
+    },
     /// Write DATA/scenes/*.toml, DATA/settings/, DATA/plan.json and DATA/pipeline.mk (each only if changed).
     Plan {
         /// The pipeline file (pipelines/*.toml).
@@ -256,6 +290,17 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Pipeline {
+            action:
+                PipelineAction::Submit { plan, runs, partition, account, time_limit, warning, make, dry_run },
+        } => {
+            let plan = pipeline::Plan::load(&plan)?;
+            let options = slurm::SubmitOptions { partition, account, time_limit, warning, dry_run };
+            slurm::submit(&plan, &runs, &options, &make)
+        }
+        Command::Pipeline {
+            action: PipelineAction::Status { plan },
+        } => slurm::status(&pipeline::Plan::load(&plan)?),
         Command::Report {
             action: ReportAction::Figure { id, plan },
         } => {

@@ -372,6 +372,42 @@ impl Plan {
             .join(if run.may_fail() { "outcome" } else { "summary.json" })
     }
 
+    /// The planned scene of run `r`.
+    pub fn scene_file(&self, r: &PlannedRun) -> PathBuf {
+        self.data.join("scenes").join(format!("{}.toml", r.name))
+    }
+
+    /// The `plugflow simulate` command of run `r`, the binary called `bin`: one definition for the make rule
+    /// and the SLURM task, so that both make the same trajectory.
+    pub fn simulate_command(&self, r: &PlannedRun, bin: &str) -> String {
+        let initial = match &r.initial {
+            Some(from) => format!(" --initial {}", self.run_dir(from).join("checkpoint.bin").display()),
+            None => String::new(),
+        };
+        format!(
+            "{bin} simulate {} --out {} --threads {} --quiet --force{initial}",
+            self.scene_file(r).display(),
+            self.run_dir(&r.name).display(),
+            self.threads
+        )
+    }
+
+    /// One shell line that makes run `r`'s target with `command`. A scan run that stops with plugflow's
+    /// stability error (error.txt) is a result, not a failure of the pipeline: its target `outcome` says `ok` or
+    /// `failed`; anything else (no error.txt: a crash, a bad scene) fails.
+    pub fn run_recipe(&self, r: &PlannedRun, command: &str) -> String {
+        if !r.may_fail() {
+            return command.to_string();
+        }
+        let (target, dir) = (self.run_target(r), self.run_dir(&r.name));
+        format!(
+            "rm -f {t}; mkdir -p {d}; if {command} 2>{d}.log; then echo ok > {t}; elif test -s {d}/error.txt; \
+             then echo failed > {t}; else cat {d}.log; exit 1; fi",
+            t = target.display(),
+            d = dir.display()
+        )
+    }
+
     pub fn runs_of(&self, kind: RunKind) -> impl Iterator<Item = &PlannedRun> {
         self.runs.iter().filter(move |r| r.kind == kind)
     }
@@ -653,15 +689,8 @@ pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<
     ensure!(file.threads >= 1, "{}: threads must be at least 1", pipeline.display());
     check_name(name).with_context(|| format!("{}: the pipeline's name", pipeline.display()))?;
     let expanded = expand(&file, pipeline)?;
-    let mut seen = std::collections::BTreeSet::new();
     for e in &expanded {
         check_name(&e.run.name).with_context(|| format!("{}: run name", pipeline.display()))?;
-        ensure!(
-            seen.insert(e.run.name.as_str()),
-            "{}: two runs are named {} (each run needs its own directory)",
-            pipeline.display(),
-            e.run.name
-        );
     }
     crate::analyze::channel_specs(&file.analysis.args())
         .with_context(|| format!("{}: [analysis]", pipeline.display()))?;
@@ -725,21 +754,18 @@ fn makefile(plan: &Plan) -> String {
         .chain([plan.source.clone()])
         .collect();
     let _ = writeln!(mk, "{}: {}\n", plan.data.join("pipeline.mk").display(), paths(sources));
-    let scene = |r: &PlannedRun| plan.data.join("scenes").join(format!("{}.toml", r.name));
-    let threads = plan.threads;
+    let scene = |r: &PlannedRun| plan.scene_file(r);
+    // The runs' targets, for `make submit` to ask which of them are stale.
+    let targets: Vec<PathBuf> = plan.runs.iter().map(|r| plan.run_target(r)).collect();
+    let _ = writeln!(mk, "PIPELINE_RUN_TARGETS := {}\n", paths(targets));
     for r in &plan.runs {
         let target = plan.run_target(r);
-        let dir = plan.run_dir(&r.name);
-        let (initial_dep, initial_arg) = match &r.initial {
+        let initial_dep = match &r.initial {
             Some(from) => {
                 let from_run = plan.runs.iter().find(|x| &x.name == from);
-                let dep = from_run.map(|f| plan.run_target(f)).unwrap_or_default();
-                (
-                    format!(" {}", dep.display()),
-                    format!(" --initial {}", plan.run_dir(from).join("checkpoint.bin").display()),
-                )
+                format!(" {}", from_run.map(|f| plan.run_target(f)).unwrap_or_default().display())
             }
-            None => (String::new(), String::new()),
+            None => String::new(),
         };
         let _ = writeln!(
             mk,
@@ -747,24 +773,13 @@ fn makefile(plan: &Plan) -> String {
             target.display(),
             scene(r).display()
         );
-        let simulate = format!(
-            "$(BIN) simulate {} --out {} --threads {threads} --quiet --force{initial_arg}",
-            scene(r).display(),
-            dir.display()
+        let _ = writeln!(
+            mk,
+            "\t@echo 'simulate {}{}'\n\t@{}\n",
+            r.name,
+            if r.may_fail() { " (may fail)" } else { "" },
+            plan.run_recipe(r, &plan.simulate_command(r, "$(BIN)"))
         );
-        if r.may_fail() {
-            // A scan run that stops with plugflow's stability error (error.txt) is a result, not a failure of
-            // the pipeline; anything else (no error.txt: a crash, a bad scene) fails the build.
-            let _ = writeln!(
-                mk,
-                "\t@echo 'simulate {name} (may fail)'; rm -f $@; mkdir -p $(@D); if {simulate} 2>{dir}.log; then echo ok > $@; \
-                 elif test -s {dir}/error.txt; then echo failed > $@; else cat {dir}.log; exit 1; fi\n",
-                name = r.name,
-                dir = dir.display()
-            );
-        } else {
-            let _ = writeln!(mk, "\t@echo 'simulate {}'\n\t@{simulate}\n", r.name);
-        }
     }
     let settings = plan.data.join("settings").join("channel.args");
     let mut channels = Vec::new();

@@ -60,10 +60,9 @@ impl RunDir {
 
     /// Reopens the run directory of a run resumed at `step`: rows of `thermo.csv` after it (written after the
     /// checkpoint by the run that stopped) are dropped, and new rows are appended.
-    pub fn reopen(dir: &Path, scene: &Scene, step: u64) -> Result<Self> {
-        // summary.json stays until the loop starts (`retire_summary`): a resume that fails in its set-up leaves
-        // a finished run as it was.
-        let _ = fs::remove_file(dir.join("error.txt"));
+    /// `rows` is the number of thermo rows the checkpoint recorded up to `step` (0: unknown, not checked); a
+    /// thermo.csv with fewer is refused before anything is changed.
+    pub fn reopen(dir: &Path, scene: &Scene, step: u64, rows: u64) -> Result<Self> {
         let path = dir.join("thermo.csv");
         let text =
             fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
@@ -81,6 +80,16 @@ impl RunDir {
                 kept.push('\n');
             }
         }
+        let kept_rows = kept.lines().count().saturating_sub(1) as u64;
+        anyhow::ensure!(
+            rows == 0 || kept_rows == rows,
+            "{}: {kept_rows} rows up to step {step} where the checkpoint recorded {rows} (truncated or edited); \
+             the same rows are in thermo.parquet/",
+            path.display()
+        );
+        // summary.json stays until the loop starts (`retire_summary`): a resume that fails in its set-up leaves
+        // a finished run as it was.
+        let _ = fs::remove_file(dir.join("error.txt"));
         write_atomic(&path, kept.as_bytes())?;
         let file = fs::OpenOptions::new()
             .append(true)
@@ -222,6 +231,16 @@ pub fn lock(dir: &Path) -> Result<DirLock> {
     )?;
     file.flush()?;
     Ok(DirLock { _file: file })
+}
+
+/// Who holds the lock of the run directory `dir`, if a process does (the run is being written now).
+pub fn holder(dir: &Path) -> Option<String> {
+    let path = dir.join(LOCK);
+    let file = fs::OpenOptions::new().read(true).write(true).open(&path).ok()?;
+    match file.try_lock() {
+        Ok(()) => None,
+        Err(_) => Some(fs::read_to_string(&path).unwrap_or_default().trim().to_string()),
+    }
 }
 
 /// The files whose presence makes a directory a run (anything a `simulate` writes before its first step).

@@ -207,7 +207,7 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
             Recorder::check_resumable(out, &extra.recorder, header.step).map_err(Into::into),
         )?;
         let engine = untouched(Engine::restore(scene, state).map_err(Into::into))?;
-        let dir = RunDir::reopen(out, scene, header.step)?;
+        let dir = untouched(RunDir::reopen(out, scene, header.step, extra.recorder.thermo_rows))?;
         manifest.start_session("resume", header.step, threads);
         (
             engine,

@@ -8,16 +8,15 @@
 //!   refused by `resume` (nothing changed), named by `verify`, and refused by the analysis;
 //! - options, scenes and pipelines outside their domain get a clear error and never a panic.
 
-use std::collections::BTreeMap;
+mod common;
+use common::{contents, repo};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_plugflow");
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("plugflow-robust-{}-{name}", std::process::id()));
@@ -25,6 +24,7 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(dir.with_extension("replaced"));
     dir
 }
+
 
 /// The standard fluid in an 8³ box (1 536 particles): about 2 000 steps a second on one thread.
 fn fluid(steps: u64) -> Vec<String> {
@@ -82,22 +82,6 @@ fn state(dir: &Path) -> String {
     v["state_sha256"].as_str().expect("state_sha256").to_string()
 }
 
-/// Every file under `dir` (but the lock) with its contents: what "left as it was" means.
-fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).expect("dir").flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.file_name().is_some_and(|n| n != ".lock") {
-                out.insert(p.strip_prefix(dir).expect("inside").to_path_buf(), std::fs::read(&p).expect("file"));
-            }
-        }
-    }
-    out
-}
 
 fn wait_for(path: &Path) {
     let started = Instant::now();
@@ -252,19 +236,16 @@ fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
     let run = scratch("domain");
     ok(&simulate(&run, 200, &[]));
     let r = run.to_str().expect("path");
-    for (words, expected) in [
-        (vec!["analyze", "bins", r, "--offset", "nan"], "invalid value 'nan' for '--offset <OFFSET>': not a finite number"),
-        (vec!["analyze", "bins", r, "--offset", "inf"], "not a finite number"),
-        (vec!["analyze", "bins", r, "--width", "1e-9"], "bins over the box's 8 along y: at most 100000"),
-        (vec!["analyze", "bins", r, "--width", "0"], "'--width <WIDTH>': must be above 0"),
-        (vec!["analyze", "bins", r, "--blocks", "0"], "'--blocks <BLOCKS>': must be at least 2"),
-        (vec!["analyze", "channel", r, "--plug-tolerance=-1"], "'--plug-tolerance <PLUG_TOLERANCE>': must lie strictly between 0 and 1"),
-        (vec!["analyze", "channel", r, "--factor", "1.5"], "'--factor <FACTOR>'"),
-        (vec!["analyze", "fluid", r, "--bin=-0.1"], "'--bin <BIN>': must be above 0"),
-    ] {
-        let err = refused(&args(&words));
-        assert!(err.contains(expected), "{words:?}: expected …{expected}… in {err}");
+    let fixtures = std::fs::read_to_string(repo().join("tests/fixtures/bad-analysis-options.txt")).expect("fixtures");
+    let mut tried = 0;
+    for line in fixtures.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
+        let (command, expected) = line.split_once(" => ").expect("ARGS => EXPECTED");
+        let words: Vec<String> = command.split_whitespace().map(|w| if w == "RUN" { r.to_string() } else { w.to_string() }).collect();
+        let err = refused(&words);
+        assert!(err.contains(expected.trim()), "{command}: expected …{expected}… in {err}");
+        tried += 1;
     }
+    assert!(tried >= 20, "only {tried} bad option fixtures");
     // A scene far larger than memory is refused before any allocation.
     let big = scratch("big");
     let mut a = simulate(&big, 10, &[]);
@@ -275,26 +256,20 @@ fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
     assert!(started.elapsed() < Duration::from_secs(10), "the size check came late");
     assert!(!big.exists(), "a refused scene left a directory");
 
-    // Pipeline names go into paths and the Makefile: only plain words.
+    // Bad pipelines (tests/fixtures/bad-pipelines/, each with its `# expect:` line): refused at plan time,
+    // nothing written.
     let pipelines = scratch("pipelines");
-    std::fs::create_dir_all(&pipelines).expect("mkdir");
-    let scene = repo().join("pipelines/scenes/fluid.toml");
-    for (name, expected) in [
-        ("../escape", "`../escape` is not a usable name"),
-        ("x;touch hacked", "`x;touch hacked` is not a usable name"),
-        ("$(shell id)", "is not a usable name"),
-        (".hidden", "not starting with `.` or `-`"),
-    ] {
-        let file = pipelines.join("p.toml");
-        std::fs::write(
-            &file,
-            format!("title = \"t\"\n[[run]]\nname = \"{name}\"\nscene = \"{}\"\n", scene.display()),
-        )
-        .expect("write");
+    let dir = repo().join("tests/fixtures/bad-pipelines");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).expect("fixtures").flatten().map(|e| e.path()).collect();
+    files.sort();
+    assert!(files.len() >= 10, "only {} bad pipeline fixtures", files.len());
+    for file in files {
+        let text = std::fs::read_to_string(&file).expect("fixture");
+        let expected = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).expect("# expect: line");
         let data = pipelines.join("data");
-        let err = refused(&args(&["pipeline", "plan", file.to_str().expect("p"), "--data", data.to_str().expect("p")]));
-        assert!(err.contains(expected), "{name}: {err}");
-        assert!(!data.exists(), "{name}: a refused plan wrote files");
+        let err = refused(&args(&["pipeline", "plan", file.to_str().expect("p"), "--name", "bad", "--data", data.to_str().expect("p")]));
+        assert!(err.contains(expected), "{}: expected …{expected}… in {err}", file.display());
+        assert!(!data.exists(), "{}: a refused plan wrote files", file.display());
     }
     for d in [run, pipelines] {
         let _ = std::fs::remove_dir_all(d);

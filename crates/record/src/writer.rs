@@ -48,6 +48,9 @@ pub struct RecorderState {
     /// added: their parts are then only checked for being there and readable).
     #[serde(default)]
     pub files: Vec<RecordedFile>,
+    /// Thermo rows recorded (0 in runs recorded before it was counted: not checked then).
+    #[serde(default)]
+    pub thermo_rows: u64,
 }
 
 /// What goes into every file's metadata: the scene as run, the units of the columns, and the manifest.
@@ -496,6 +499,7 @@ impl Recorder {
             m.message(ch, s.step, &json)?;
         }
         self.thermo_rows.push(s.clone());
+        self.state.thermo_rows += 1;
         Ok(())
     }
 
