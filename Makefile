@@ -25,9 +25,10 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
 	@touch $@
 
-test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, then the pipeline's wiring and its report in headless Chromium (release; ~25 min on 2 cores, build included)
+test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, the pipeline's wiring and its report in headless Chromium, the SLURM backend on a one-node cluster where one answers (release; ~29 min on 2 cores, build included)
 	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
 	bash tests/pipeline/check.sh
+	bash tests/pipeline/slurm.sh
 
 validate: ## the physics validation alone, with its numbers printed
 	$(CARGO) test --release --locked -p plugflow-validation -- --nocapture --test-threads 1

@@ -398,6 +398,16 @@ fn report(c: &Channel) {
     );
 }
 
+/// Makes every polars computation of this process run on one thread, before polars starts its pool. Its
+/// parallel reductions sum in an order that depends on the number of threads and on their timing (the same
+/// analysis gave tables differing in the 15th digit under `make -j2`, and others on a machine with more cores),
+/// and the analysis's tables must be the same bytes wherever and however they are made. One thread costs about
+/// 10 % on a 2-core machine (a paper-scale run's `analyze channel`: 5.4 s against 4.9 s).
+pub fn deterministic_polars() {
+    // SAFETY: called first thing in `main`, before any other thread exists.
+    unsafe { std::env::set_var("POLARS_MAX_THREADS", "1") };
+}
+
 pub fn run(stage: Stage) -> Result<()> {
     match stage {
         Stage::Bins { run, bins, out } => {

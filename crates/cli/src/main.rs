@@ -233,6 +233,7 @@ impl SceneArgs {
 }
 
 fn main() -> std::process::ExitCode {
+    analyze::deterministic_polars();
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -207,8 +207,12 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
     let after: Vec<String> = if o.dry_run { Vec::new() } else { jobs.clone() };
     crate::rundir::write_atomic(&path, report_script(plan, &after, o, make)?.as_bytes())?;
     let report = sbatch(&path, o.dry_run)?;
-    let record = serde_json::json!({ "arrays": jobs, "report": report, "runs": stale, "submitted": plugflow_record::manifest::now() });
-    crate::rundir::write_atomic(&dir.join("jobs.json"), serde_json::to_string_pretty(&record)?.as_bytes())?;
+    if !o.dry_run {
+        let record = serde_json::json!({
+            "arrays": jobs, "report": report, "runs": stale, "submitted": plugflow_record::manifest::now()
+        });
+        crate::rundir::write_atomic(&dir.join("jobs.json"), serde_json::to_string_pretty(&record)?.as_bytes())?;
+    }
     if summary.is_empty() {
         eprintln!("every run of {} is up to date; submitted the report as job {report}", plan.name);
     } else {

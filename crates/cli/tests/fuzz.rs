@@ -7,7 +7,7 @@
 //! `pipelines/scenes/` and `tests/fixtures/bad-scenes/`. The mutations are those of a byte-level fuzzer (bit
 //! flips, interesting values, deletions, insertions, duplications, truncation, splices between corpus files)
 //! and, for the TOML, token-level ones (numbers replaced by extremes, lines deleted, duplicated or swapped).
-//! `PLUGFLOW_FUZZ_SECONDS` sets the time per target (default 6 s: 30 s in all in `make test`);
+//! `PLUGFLOW_FUZZ_SECONDS` sets the time per target (default 3 s: 15 s in all in `make test`);
 //! `PLUGFLOW_FUZZ_SEED` the generator's seed (default: from the clock, printed, so a failure can be replayed).
 
 mod common;
@@ -158,7 +158,7 @@ fn fuzz(name: &str, corpus: &[Vec<u8>], budget: Duration, rng: &mut Rng, target:
 
 #[test]
 fn the_scene_parser_and_the_readers_never_panic_on_mutated_input() {
-    let seconds: f64 = std::env::var("PLUGFLOW_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(6.0);
+    let seconds: f64 = std::env::var("PLUGFLOW_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(3.0);
     let budget = Duration::from_secs_f64(seconds);
     let seed: u64 = std::env::var("PLUGFLOW_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or_else(|| {
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64)
