@@ -26,9 +26,11 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	@touch $@
 
 test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, the pipeline's wiring and its report in headless Chromium, the SLURM backend on a one-node cluster where one answers (release; ~29 min on 2 cores, build included)
+	rm -rf target/test-reports
 	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
 	bash tests/pipeline/check.sh
 	bash tests/pipeline/slurm.sh
+	@cat target/test-reports/*.txt 2>/dev/null || true
 
 validate: ## the physics validation alone, with its numbers printed
 	$(CARGO) test --release --locked -p plugflow-validation -- --nocapture --test-threads 1

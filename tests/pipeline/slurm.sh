@@ -122,6 +122,8 @@ longrun="$work/long/data/runs/long-fluid"
 [[ -f "$longrun/summary.json" ]] || fail "the time-limit run did not finish: $("$bin" pipeline status --plan "$work/long/data/plan.json")"
 stops=$(python3 -c 'import json,sys; print(sum(1 for s in json.load(open(sys.argv[1]))["sessions"] if s.get("stopped_by") == "SIGTERM"))' "$longrun/manifest.json")
 ((stops >= 1)) || fail "the time-limit run was never stopped by its time limit"
+requeues=$(cat "$work"/long/data/slurm/logs/*_0.out | grep -c 'requeueing job' || true)
+((requeues == stops)) || fail "$stops stops but $requeues requeues in the task's log"
 [[ "$(state "$longrun")" == "$(state "$work/long-reference")" ]] || fail "the requeued run differs from the uninterrupted one"
 echo "slurm check: a run 2 × longer than its time limit stopped $stops times at a checkpoint, was requeued and ended identical"
 

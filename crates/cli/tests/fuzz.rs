@@ -13,6 +13,7 @@
 mod common;
 use common::{Rng, repo};
 
+
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -222,10 +223,13 @@ fn the_scene_parser_and_the_readers_never_panic_on_mutated_input() {
     std::panic::set_hook(default_hook);
     let _ = std::fs::remove_dir_all(&scratch);
     let total: usize = report.iter().map(|(_, n)| n).sum();
-    eprintln!(
-        "fuzz: seed {seed}, {seconds} s per target, executions {report:?}, {total} in all; {} decoder panics \
-         turned into errors by the readers",
-        CAUGHT.load(std::sync::atomic::Ordering::Relaxed)
+    common::report(
+        "fuzz",
+        &format!(
+            "fuzz: seed {seed}, {seconds} s per target, executions {report:?}, {total} in all, no panic escaped; {} \
+             decoder panics turned into errors by the readers",
+            CAUGHT.load(std::sync::atomic::Ordering::Relaxed)
+        ),
     );
     let chosen = std::env::var("PLUGFLOW_FUZZ_TARGET").ok();
     assert!(

@@ -253,7 +253,8 @@ fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
     let started = Instant::now();
     let err = refused(&a);
     assert!(err.contains("particles need about") && err.contains("GB available"), "{err}");
-    assert!(started.elapsed() < Duration::from_secs(10), "the size check came late");
+    let size_check = started.elapsed();
+    assert!(size_check < Duration::from_secs(10), "the size check came late");
     assert!(!big.exists(), "a refused scene left a directory");
 
     // Bad pipelines (tests/fixtures/bad-pipelines/, each with its `# expect:` line): refused at plan time,
@@ -263,6 +264,7 @@ fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).expect("fixtures").flatten().map(|e| e.path()).collect();
     files.sort();
     assert!(files.len() >= 10, "only {} bad pipeline fixtures", files.len());
+    let pipelines_tried = files.len();
     for file in files {
         let text = std::fs::read_to_string(&file).expect("fixture");
         let expected = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).expect("# expect: line");
@@ -271,6 +273,14 @@ fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
         assert!(err.contains(expected), "{}: expected …{expected}… in {err}", file.display());
         assert!(!data.exists(), "{}: a refused plan wrote files", file.display());
     }
+    common::report(
+        "robustness",
+        &format!(
+            "robustness: {tried} bad analysis options and {pipelines_tried} bad pipelines refused with their messages, \
+             no panic; a 1.03e9-particle scene refused in {:.2} s",
+            size_check.as_secs_f64()
+        ),
+    );
     for d in [run, pipelines] {
         let _ = std::fs::remove_dir_all(d);
     }

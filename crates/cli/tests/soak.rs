@@ -163,12 +163,6 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
             _ => {}
         }
     }
-    eprintln!(
-        "soak: uninterrupted run {:.1} s; {:?} in {:.1} s",
-        uninterrupted.as_secs_f64(),
-        counts,
-        started.elapsed().as_secs_f64()
-    );
     assert!(counts.get("SIGKILL sent").copied().unwrap_or(0) >= 5, "too few kills to mean anything: {counts:?}");
     assert_eq!(summary_state(&dir), want_state, "the soaked run's final state differs");
     assert_eq!(frames(&dir), want_frames, "the soaked run's frames differ");
@@ -183,6 +177,15 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
     }
     let verify = Command::new(BIN).args(["verify", dir.to_str().expect("p")]).output().expect("verify");
     assert!(verify.status.success(), "{}", String::from_utf8_lossy(&verify.stdout));
+    common::report(
+        "soak",
+        &format!(
+            "soak: uninterrupted run {:.1} s; {:?} in {:.1} s; final state, frames and thermo series identical",
+            uninterrupted.as_secs_f64(),
+            counts,
+            started.elapsed().as_secs_f64()
+        ),
+    );
     let _ = std::fs::remove_dir_all(&base);
 }
 

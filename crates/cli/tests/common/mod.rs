@@ -42,3 +42,12 @@ impl Rng {
         (self.next() % n.max(1) as u64) as usize
     }
 }
+
+/// Keeps a test's numbers where `make test` prints them at its end (`target/test-reports/NAME.txt`): cargo
+/// shows a passing test's output to nobody.
+pub fn report(name: &str, text: &str) {
+    eprintln!("{text}");
+    let dir = repo().join("target/test-reports");
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = std::fs::write(dir.join(format!("{name}.txt")), format!("{text}\n"));
+}
