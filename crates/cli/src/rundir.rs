@@ -61,8 +61,8 @@ impl RunDir {
     /// Reopens the run directory of a run resumed at `step`: rows of `thermo.csv` after it (written after the
     /// checkpoint by the run that stopped) are dropped, and new rows are appended.
     /// `rows` is the number of thermo rows the checkpoint recorded up to `step` (0: unknown, not checked); a
-    /// thermo.csv with fewer is refused before anything is changed.
-    pub fn reopen(dir: &Path, scene: &Scene, step: u64, rows: u64) -> Result<Self> {
+    /// thermo.csv with fewer is refused before anything is changed. Returns the directory and the rows kept.
+    pub fn reopen(dir: &Path, scene: &Scene, step: u64, rows: u64) -> Result<(Self, u64)> {
         let path = dir.join("thermo.csv");
         let text =
             fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
@@ -95,12 +95,12 @@ impl RunDir {
             .append(true)
             .open(&path)
             .with_context(|| format!("opening {}", path.display()))?;
-        Ok(Self {
+        Ok((Self {
             dir: dir.to_path_buf(),
             thermo: BufWriter::new(file),
             bounce_columns: scene.walls.is_some(),
             temperatures: temperature_indices(scene),
-        })
+        }, kept_rows))
     }
 
     /// Removes the summary of the run as it stood, once the resumed loop is about to change it.

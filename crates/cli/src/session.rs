@@ -207,12 +207,18 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
             Recorder::check_resumable(out, &extra.recorder, header.step).map_err(Into::into),
         )?;
         let engine = untouched(Engine::restore(scene, state).map_err(Into::into))?;
-        let dir = untouched(RunDir::reopen(out, scene, header.step, extra.recorder.thermo_rows))?;
+        let (dir, rows) = untouched(RunDir::reopen(out, scene, header.step, extra.recorder.thermo_rows))?;
+        let mut recorder = extra.recorder;
+        // A run recorded before rows were counted and files checksummed: both are taken from what is there
+        // now (checked for footers above), so that the next resume checks them all.
+        if recorder.thermo_rows == 0 {
+            recorder.thermo_rows = rows;
+        }
         manifest.start_session("resume", header.step, threads);
         (
             engine,
             extra.run,
-            Some((extra.recorder, keep)),
+            Some((recorder, keep)),
             extra.profile,
             extra.stress,
             manifest,

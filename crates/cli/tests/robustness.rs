@@ -285,3 +285,42 @@ fn options_scenes_and_pipelines_outside_their_domain_get_clear_errors() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn a_run_recorded_before_the_checksums_resumes_and_is_checked_from_then_on() {
+    let dir = scratch("old-format");
+    ok(&simulate(&dir, 2000, &[]));
+    // Make it look like a run of the previous plugflow: no checksums or row count in the checkpoint's recorder
+    // state, no `records` in the manifest.
+    let ckpt = dir.join("checkpoint.bin");
+    let (header, engine) = plugflow_sim::checkpoint::read(&ckpt).expect("checkpoint");
+    let mut extra = header.extra.clone();
+    let recorder = extra["recorder"].as_object_mut().expect("recorder state");
+    assert!(recorder.remove("files").is_some() && recorder.remove("thermo_rows").is_some());
+    plugflow_sim::checkpoint::write(&ckpt, &engine, &header.scene_hash, extra).expect("write");
+    let manifest = dir.join("manifest.json");
+    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&manifest).expect("m")).expect("m");
+    m.as_object_mut().expect("object").remove("records");
+    std::fs::write(&manifest, serde_json::to_string_pretty(&m).expect("json")).expect("write");
+    let reference = scratch("old-format-reference");
+    ok(&simulate(&reference, 4000, &[]));
+    // Extended twice: the first resume takes the files and rows as they are, the second checks them.
+    let d = dir.to_str().expect("path");
+    ok(&args(&["resume", d, "--steps", "3000", "--quiet", "--threads", "1"]));
+    ok(&args(&["resume", d, "--steps", "4000", "--quiet", "--threads", "1"]));
+    assert_eq!(state(&dir), state(&reference), "the extended old run differs from one run of 4 000 steps");
+    let verify = ok(&args(&["verify", d]));
+    let report = String::from_utf8_lossy(&verify.stdout).into_owned();
+    assert!(!report.contains("closed after the last checkpoint"), "{report}");
+    // And a flipped byte in a part from before the checksums is now caught.
+    let part = dir.join("particles.parquet/part-00000.parquet");
+    let mut b = std::fs::read(&part).expect("part");
+    let k = b.len() / 2;
+    b[k] ^= 4;
+    std::fs::write(&part, b).expect("write");
+    let err = refused(&args(&["resume", d, "--steps", "5000", "--quiet"]));
+    assert!(err.contains("part-00000.parquet: its CRC-32 is"), "{err}");
+    for x in [dir, reference] {
+        let _ = std::fs::remove_dir_all(x);
+    }
+}

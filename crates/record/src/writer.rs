@@ -374,9 +374,12 @@ impl Recorder {
         dir: &Path,
         meta: &Provenance,
         species: &[String],
-        state: RecorderState,
+        mut state: RecorderState,
         keep: Vec<reader::OwnedMessage>,
     ) -> Result<Self, RecordError> {
+        if state.files.is_empty() {
+            state.files = Self::existing_files(dir, &state)?;
+        }
         for (name, keep) in [
             ("particles.parquet", state.particle_parts),
             ("thermo.parquet", state.thermo_parts),
@@ -384,6 +387,23 @@ impl Recorder {
             drop_parts_from(&dir.join(name), keep)?;
         }
         Self::open(dir, meta, species, state, keep)
+    }
+
+    /// The closed files of a run recorded before checksums were kept, with their checksums as they are now.
+    fn existing_files(dir: &Path, state: &RecorderState) -> Result<Vec<RecordedFile>, RecordError> {
+        let mut files = Vec::new();
+        if dir.join("walls.parquet").exists() {
+            files.push(integrity::record(dir, "walls.parquet")?);
+        }
+        for (name, parts) in [
+            ("thermo.parquet", state.thermo_parts),
+            ("particles.parquet", state.particle_parts),
+        ] {
+            for k in 0..parts {
+                files.push(integrity::record(dir, &format!("{name}/part-{k:05}.parquet"))?);
+            }
+        }
+        Ok(files)
     }
 
     /// Checks that the records a checkpoint at `step` with recorder `state` points at are whole: every closed
