@@ -398,14 +398,19 @@ fn report(c: &Channel) {
     );
 }
 
-/// Makes every polars computation of this process run on one thread, before polars starts its pool. Its
-/// parallel reductions sum in an order that depends on the number of threads and on their timing (the same
-/// analysis gave tables differing in the 15th digit under `make -j2`, and others on a machine with more cores),
-/// and the analysis's tables must be the same bytes wherever and however they are made. One thread costs about
-/// 10 % on a 2-core machine (a paper-scale run's `analyze channel`: 5.4 s against 4.9 s).
+/// Makes every polars computation of this process run on one thread, before polars starts its pools (its own,
+/// and rayon's global pool, which parts of it use). Its parallel reductions sum in an order that depends on the
+/// number of threads and on their timing (the same analysis gave tables differing in the 15th digit under
+/// `make -j2`, and others on a machine with more cores), and the analysis's tables must be the same bytes
+/// wherever and however they are made. One thread costs about 10 % on a 2-core machine (a paper-scale run's
+/// `analyze channel`: 5.4 s against 4.9 s). Called for the analysis and report commands only: a simulation
+/// runs on its own pool of `--threads`.
 pub fn deterministic_polars() {
-    // SAFETY: called first thing in `main`, before any other thread exists.
-    unsafe { std::env::set_var("POLARS_MAX_THREADS", "1") };
+    // SAFETY: called in `main` right after parsing the arguments, before any other thread exists.
+    unsafe {
+        std::env::set_var("POLARS_MAX_THREADS", "1");
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
 }
 
 pub fn run(stage: Stage) -> Result<()> {

@@ -233,8 +233,11 @@ impl SceneArgs {
 }
 
 fn main() -> std::process::ExitCode {
-    analyze::deterministic_polars();
-    match run(Cli::parse()) {
+    let cli = Cli::parse();
+    if matches!(cli.command, Command::Analyze { .. } | Command::Report { .. }) {
+        analyze::deterministic_polars();
+    }
+    match run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             // A run stopped by a signal exits as a process killed by it would (128 + its number), so that a
