@@ -123,8 +123,8 @@ case "$SLURM_ARRAY_TASK_ID" in
         threads = plan.threads
     );
     for (k, r) in runs.iter().enumerate() {
-        let command = plan.simulate_command(r, "plugflow_run {dir} \"$BIN\"");
-        let command = command.replace("{dir}", &plan.run_dir(&r.name).display().to_string());
+        let runner = format!("plugflow_run {} \"$BIN\"", plan.run_dir(&r.name).display());
+        let command = plan.simulate_command(r, &runner);
         let _ = writeln!(s, "{k}) echo 'simulate {}'; {} ;;", r.name, plan.run_recipe(r, &command));
     }
     s += "*) echo \"no task $SLURM_ARRAY_TASK_ID\" >&2; exit 2 ;;\nesac\n";
@@ -238,11 +238,11 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
 pub fn run_state(plan: &Plan, r: &PlannedRun) -> (String, String) {
     let dir = plan.run_dir(&r.name);
     let steps = plugflow_sim::Scene::load(&plan.scene_file(r), &[]).map(|s| s.steps).unwrap_or(0);
+    // The step of the last complete row of thermo.csv (a run being written may have torn its last line).
     let last_step = || {
-        std::fs::read_to_string(dir.join("thermo.csv"))
-            .ok()
-            .and_then(|t| t.lines().filter(|l| l.ends_with(|c: char| c.is_ascii_digit() || c == 'N')).last().map(str::to_string))
-            .and_then(|l| l.split(',').next().and_then(|v| v.parse::<u64>().ok()))
+        let text = std::fs::read_to_string(dir.join("thermo.csv")).ok()?;
+        let complete = &text[..text.rfind('\n')?];
+        complete.lines().last()?.split(',').next()?.parse::<u64>().ok()
     };
     let progress = |step: Option<u64>| match step {
         Some(s) if steps > 0 => format!("step {s} of {steps} ({:.0} %)", 100.0 * s as f64 / steps as f64),

@@ -395,13 +395,8 @@ impl Recorder {
         if dir.join("walls.parquet").exists() {
             files.push(integrity::record(dir, "walls.parquet")?);
         }
-        for (name, parts) in [
-            ("thermo.parquet", state.thermo_parts),
-            ("particles.parquet", state.particle_parts),
-        ] {
-            for k in 0..parts {
-                files.push(integrity::record(dir, &format!("{name}/part-{k:05}.parquet"))?);
-            }
+        for part in closed_parts(state) {
+            files.push(integrity::record(dir, &part)?);
         }
         Ok(files)
     }
@@ -420,15 +415,9 @@ impl Recorder {
             .collect();
         if state.files.is_empty() {
             // A run recorded before the checksums: its parts must at least be there and have their footers.
-            for (name, parts) in [
-                ("particles.parquet", state.particle_parts),
-                ("thermo.parquet", state.thermo_parts),
-            ] {
-                for k in 0..parts {
-                    let path = dir.join(name).join(format!("part-{k:05}.parquet"));
-                    if let Err(e) = reader::parquet_footer(&path) {
-                        problems.push(e.to_string());
-                    }
+            for part in closed_parts(state) {
+                if let Err(e) = reader::parquet_footer(&dir.join(part)) {
+                    problems.push(e.to_string());
                 }
             }
         }
@@ -652,6 +641,14 @@ fn properties(
             ),
         ]))
         .build()
+}
+
+/// The closed Parquet parts a recorder state counts, relative to the run directory.
+fn closed_parts(state: &RecorderState) -> Vec<String> {
+    [("thermo.parquet", state.thermo_parts), ("particles.parquet", state.particle_parts)]
+        .into_iter()
+        .flat_map(|(name, parts)| (0..parts).map(move |k| format!("{name}/part-{k:05}.parquet")))
+        .collect()
 }
 
 /// Removes the parts numbered `keep` and above, and any partial part, of the dataset in `dir`.
