@@ -76,9 +76,9 @@ paper-scale: $(BIN) ## copy the sensitivity pipeline's derived tables (no frames
 STAMPS ?= data/stamps
 ENGINE_STAMP := $(STAMPS)/engine
 ANALYSIS_STAMP := $(STAMPS)/analysis
-ENGINE_SOURCES = $(shell find crates/core crates/forces crates/sim crates/record -name '*.rs' -o -name Cargo.toml | sort) \
-  crates/cli/src/session.rs crates/cli/src/rundir.rs Cargo.lock
-ANALYSIS_SOURCES = $(shell find crates/analysis -name '*.rs' -o -name Cargo.toml | sort) crates/cli/src/analyze.rs Cargo.lock
+ENGINE_SOURCES = $(shell find crates/core crates/forces crates/schema crates/sim crates/record crates/run -name '*.rs' -o -name Cargo.toml | sort) \
+  Cargo.lock
+ANALYSIS_SOURCES = $(shell find crates/schema crates/analysis -name '*.rs' -o -name Cargo.toml | sort) Cargo.lock
 stamp = $(shell mkdir -p $(dir $(1)); h=$$(cat $(2) | sha256sum | cut -c1-16); [ "$$(cat $(1) 2>/dev/null)" = "$$h" ] || echo $$h > $(1))
 
 # The rules of the pipeline exist only once it is planned; only the inner make (goal `pipeline` or `submit`, or

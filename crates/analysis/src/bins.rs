@@ -230,41 +230,65 @@ impl Profile {
                     .then(lit(sp.mass))
                     .otherwise(rest)
             });
-        let base = run
-            .frames()?
-            .filter(col("time").gt_eq(lit(t0)).and(col("time").lt_eq(lit(t1))))
-            .with_columns([
-                col("species").cast(DataType::Int32),
-                bin_expr,
-                mass.alias("m"),
-                col("vx").cast(DataType::Float64),
-                col("vy").cast(DataType::Float64),
-                col("vz").cast(DataType::Float64),
-            ]);
-        // The bin's flow u, for the relative kinetic part: a first, light pass.
-        let base = match spec.kinetic {
-            KineticFrame::Laboratory => base.with_columns([
-                lit(0.0).alias("ux"),
-                lit(0.0).alias("uy"),
-                lit(0.0).alias("uz"),
-            ]),
+        let select = move |frames: LazyFrame| {
+            frames
+                .filter(col("time").gt_eq(lit(t0)).and(col("time").lt_eq(lit(t1))))
+                .with_columns([
+                    col("species").cast(DataType::Int32),
+                    bin_expr.clone(),
+                    mass.clone().alias("m"),
+                    col("vx").cast(DataType::Float64),
+                    col("vy").cast(DataType::Float64),
+                    col("vz").cast(DataType::Float64),
+                ])
+        };
+        // The bin's flow u, for the relative kinetic part: a first, light pass (per part: Σ m v and Σ m per bin,
+        // added up in part order, then divided).
+        let flow: Option<DataFrame> = match spec.kinetic {
+            KineticFrame::Laboratory => None,
             KineticFrame::Relative => {
-                let flow = base
-                    .clone()
-                    .group_by([col("bin")])
-                    .agg([
-                        ((col("m") * col("vx")).sum() / col("m").sum()).alias("ux"),
-                        ((col("m") * col("vy")).sum() / col("m").sum()).alias("uy"),
-                        ((col("m") * col("vz")).sum() / col("m").sum()).alias("uz"),
+                let sums = by_part(run.frame_parts()?, |part| {
+                    select(part).group_by([col("bin")]).agg([
+                        (col("m") * col("vx")).sum().alias("px"),
+                        (col("m") * col("vy")).sum().alias("py"),
+                        (col("m") * col("vz")).sum().alias("pz"),
+                        col("m").sum().alias("m"),
                     ])
-                    .stream()
-                    .map_err(err())?;
-                base.join(
-                    flow.lazy(),
+                })
+                .map_err(err())?;
+                let bins = column_i64(&sums, "bin").map_err(err())?;
+                let columns: Vec<Vec<f64>> =
+                    ["px", "py", "pz", "m"].iter().map(|c| column_f64(&sums, c)).collect::<PolarsResult<_>>().map_err(err())?;
+                let mut total: std::collections::BTreeMap<i64, [f64; 4]> = Default::default();
+                for (row, bin) in bins.iter().enumerate() {
+                    let t = total.entry(*bin).or_insert([0.0; 4]);
+                    for (q, c) in columns.iter().enumerate() {
+                        t[q] += c[row];
+                    }
+                }
+                let bin: Vec<i64> = total.keys().copied().collect();
+                let u = |a: usize| -> Vec<f64> { total.values().map(|t| t[a] / t[3]).collect() };
+                Some(
+                    DataFrame::new_infer_height(vec![
+                        Column::new("bin".into(), bin),
+                        Column::new("ux".into(), u(0)),
+                        Column::new("uy".into(), u(1)),
+                        Column::new("uz".into(), u(2)),
+                    ])
+                    .map_err(err())?,
+                )
+            }
+        };
+        let base = move |part: LazyFrame| {
+            let frames = select(part);
+            match &flow {
+                None => frames.with_columns([lit(0.0).alias("ux"), lit(0.0).alias("uy"), lit(0.0).alias("uz")]),
+                Some(flow) => frames.join(
+                    flow.clone().lazy(),
                     [col("bin")],
                     [col("bin")],
                     JoinArgs::new(JoinType::Left),
-                )
+                ),
             }
         };
         let rel = |a: usize| col(["vx", "vy", "vz"][a]) - col(["ux", "uy", "uz"][a]);
@@ -331,13 +355,14 @@ impl Profile {
             );
         }
         aggs.push(len().cast(DataType::Float64).alias("N"));
-        let sums = base
-            .with_columns(kinetic_terms)
-            .with_columns(totals)
-            .group_by([col("step"), col("bin")])
-            .agg(aggs)
-            .stream()
-            .map_err(err())?;
+        let sums = by_part(run.frame_parts()?, |part| {
+            base(part)
+                .with_columns(kinetic_terms.clone())
+                .with_columns(totals.clone())
+                .group_by([col("step"), col("bin")])
+                .agg(aggs.clone())
+        })
+        .map_err(err())?;
 
         let steps: Vec<u64> = column_u64(&sums, "step").map_err(err())?;
         let bin_of_row: Vec<i64> = column_i64(&sums, "bin").map_err(err())?;
@@ -552,17 +577,16 @@ fn solid_volumes(
 ) -> Result<Vec<f64>> {
     let dataset = run.dir.join("particles.parquet");
     let axis = AXES[spec.axis];
-    let rows = run
-        .frames()?
-        .filter(
+    let rows = by_part(run.frame_parts()?, |part| {
+        part.filter(
             col("time")
                 .gt_eq(lit(t0))
                 .and(col("time").lt_eq(lit(t1)))
                 .and(col("species").cast(DataType::Int32).eq(lit(colloid as i32))),
         )
         .select([col("step"), col(axis).cast(DataType::Float64)])
-        .stream()
-        .map_err(polars_error(&dataset))?;
+    })
+    .map_err(polars_error(&dataset))?;
     let steps = column_u64(&rows, "step").map_err(polars_error(&dataset))?;
     let coord = column_f64(&rows, axis).map_err(polars_error(&dataset))?;
     let radius = run.species[colloid].radius;
@@ -670,6 +694,27 @@ impl Stream for LazyFrame {
         // Only sink queries give several results; these never sink.
         Ok(self.collect_with_engine(Engine::Streaming)?.unwrap_single())
     }
+}
+
+/// `query` run on each part of a dataset (`parts`, in order) by polars' in-memory engine, the results stacked
+/// in that order. For the heavy per-particle queries: a part is bounded (one checkpoint interval of frames), so
+/// memory is too, and a sum over a part's rows is the same bits on every run. Over the whole dataset the
+/// streaming engine combines partial sums in an order that varies from run to run even on one thread (bins.csv
+/// differed in the 16th digit between two analyses of one run); the in-memory engine over the whole dataset is
+/// repeatable but held 1.3 GB for a paper-scale run. A query whose groups span parts (the bins' mean flow)
+/// returns partial sums, which its caller adds up in part order.
+pub(crate) fn by_part(parts: Vec<LazyFrame>, query: impl Fn(LazyFrame) -> LazyFrame) -> PolarsResult<DataFrame> {
+    let mut out: Option<DataFrame> = None;
+    for part in parts {
+        let df = query(part).collect_with_engine(Engine::InMemory)?.unwrap_single();
+        match &mut out {
+            None => out = Some(df),
+            Some(acc) => {
+                acc.vstack_mut(&df)?;
+            }
+        }
+    }
+    out.ok_or_else(|| polars_err!(NoData: "the dataset has no parts"))
 }
 
 pub(crate) fn column_f64(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {

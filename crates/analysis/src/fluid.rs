@@ -14,7 +14,6 @@
 //! Errors: g(r) per bin and kT_conf from the spread of `blocks` consecutive blocks of frames; D from the spread
 //! of the per-block slopes.
 
-use std::path::Path;
 
 use polars::prelude::*;
 use serde::Serialize;
@@ -70,7 +69,7 @@ impl Fluid {
         if run.species.len() != 1 || run.walls.is_some() {
             return Err(bad("the fluid analysis takes a periodic one-species fluid".into()));
         }
-        let (a, cutoff) = dpd_pair(&run.dir)?;
+        let (a, cutoff) = dpd_pair(run)?;
         let l = run.lengths;
         if spec.r_max > 0.5 * l.iter().copied().fold(f64::INFINITY, f64::min) || spec.bin <= 0.0 {
             return Err(bad(format!("g(r) to r = {} needs a box at least twice as wide, and a positive bin", spec.r_max)));
@@ -175,23 +174,16 @@ impl Fluid {
     }
 }
 
-/// The scene's DPD pair of the fluid with itself: a and the cutoff.
-fn dpd_pair(dir: &Path) -> Result<(f64, f64)> {
-    let path = dir.join("scene.toml");
-    let text = std::fs::read_to_string(&path).map_err(|error| AnalysisError::Io { path: path.clone(), error })?;
-    let scene: toml::Table = toml::from_str(&text).map_err(|e| input(&path, e))?;
-    let pair = scene
-        .get("pairs")
-        .and_then(|p| p.as_array())
-        .and_then(|p| p.iter().find(|e| e.get("kind").and_then(|k| k.as_str()) == Some("dpd")))
+/// The run's DPD pair of the fluid with itself: a and the cutoff.
+fn dpd_pair(run: &Run) -> Result<(f64, f64)> {
+    let path = run.dir.join("manifest.json");
+    let pair = run
+        .pairs
+        .iter()
+        .find(|p| p.kind == "dpd")
         .ok_or_else(|| input(&path, "no DPD pair"))?;
-    let num = |k: &str, default: Option<f64>| {
-        pair.get(k)
-            .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-            .or(default)
-            .ok_or_else(|| input(&path, format!("the DPD pair has no {k}")))
-    };
-    Ok((num("a", None)?, num("cutoff", Some(1.0))?))
+    let a = pair.a.ok_or_else(|| input(&path, "the DPD pair has no a"))?;
+    Ok((a, pair.gap))
 }
 
 /// D from MSD(t) = 6·D·t over the later half of the lags, per block of frames; the mean and spread of the block

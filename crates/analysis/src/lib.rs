@@ -20,9 +20,12 @@
 
 pub mod bins;
 pub mod channel;
+pub mod domain;
 pub mod fit;
 pub mod fluid;
+pub mod options;
 pub mod run;
+pub mod stage;
 pub mod steady;
 pub mod sweep;
 pub mod table;

@@ -1,43 +1,19 @@
-//! One recorded run as the analysis sees it: the geometry, species and driving read from `scene.toml` and
-//! `manifest.json`, and lazy scans of its Parquet datasets.
+//! One recorded run as the analysis sees it: the geometry, species, driving and pair ranges from
+//! `manifest.json` (as the simulator resolved them, [`plugflow_schema::RunFacts`]), and lazy scans of its
+//! Parquet datasets.
 
 use std::path::{Path, PathBuf};
 
 use polars::prelude::*;
-use serde::Deserialize;
 
 use crate::{AnalysisError, Result};
 
+pub use plugflow_schema::COMPONENTS;
 /// A species as the run resolved it (`manifest.json`, `species`).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-pub struct Species {
-    pub name: String,
-    pub mass: f64,
-    pub radius: f64,
-    pub particles: usize,
-    pub frozen: bool,
-}
-
-/// The walls of a channel run (`[walls]` of the scene).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Walls {
-    pub topology: String,
-    /// t_w: the lower surface's troughs are at y = t_w, the upper's at L_y − t_w (r_c).
-    pub thickness: f64,
-    pub amplitude: f64,
-    pub wavelength: Option<f64>,
-}
-
-/// A constant body force (`[body_force]`, kind `constant`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct BodyForce {
-    /// kT/r_c per particle, or per unit mass where `per_mass`.
-    pub force: [f64; 3],
-    /// Indices of the species it acts on.
-    pub species: Vec<usize>,
-    /// `per = "mass"`: particle i gets m_i·force (docs/scene-format.md).
-    pub per_mass: bool,
-}
+pub use plugflow_schema::manifest::SpeciesRecord as Species;
+/// The walls of a channel run, and a constant body force, as the run resolved them (`manifest.json`, `run`).
+pub use plugflow_schema::manifest::{BodyForceFacts as BodyForce, PairRange, WallFacts as Walls};
+use plugflow_schema::{Manifest, integrity};
 
 /// A run directory, opened.
 #[derive(Clone, Debug)]
@@ -62,47 +38,17 @@ pub struct Run {
     /// DPD cutoff over the pairs with the wall species. Bins nearer than this hold fluid–wall virials whose wall
     /// half is not recorded (the wall points are not in the frames).
     pub wall_reach: f64,
-}
-
-/// The six stress components, in the frames' column order.
-pub const COMPONENTS: [&str; 6] = ["xx", "yy", "zz", "xy", "xz", "yz"];
-
-#[derive(Deserialize)]
-struct ManifestSpecies {
-    #[serde(default)]
-    species: Vec<Species>,
-    free_volume: Option<f64>,
-    /// SHA-256 of `scene.toml` as the run wrote it.
-    #[serde(default)]
-    scene_sha256: String,
-    /// The closed files as of the last checkpoint, with their sizes and CRC-32 (`plugflow-record`'s
-    /// `manifest::Records`; empty in runs recorded before they were kept).
-    #[serde(default)]
-    records: Records,
-}
-
-#[derive(Default, Deserialize)]
-struct Records {
-    #[serde(default)]
-    files: Vec<RecordedFile>,
-}
-
-#[derive(Deserialize)]
-struct RecordedFile {
-    path: String,
-    bytes: u64,
-    crc32: u32,
+    /// Every declared pair interaction with its range.
+    pub pairs: Vec<PairRange>,
 }
 
 /// Refuses a run whose `scene.toml` is not the one it ran, or whose recorded files changed after they were
 /// written: an analysis of either would be silently wrong.
-fn check_records(dir: &Path, scene_text: &str, manifest: &ManifestSpecies) -> Result<()> {
+fn check_records(dir: &Path, manifest: &Manifest) -> Result<()> {
     use sha2::Digest;
     let scene_path = dir.join("scene.toml");
-    let sha: String = sha2::Sha256::digest(scene_text.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    let scene = std::fs::read(&scene_path).map_err(|e| input(&scene_path, e))?;
+    let sha: String = sha2::Sha256::digest(&scene).iter().map(|b| format!("{b:02x}")).collect();
     if !manifest.scene_sha256.is_empty() && sha != manifest.scene_sha256 {
         return Err(input(
             &scene_path,
@@ -113,23 +59,11 @@ fn check_records(dir: &Path, scene_text: &str, manifest: &ManifestSpecies) -> Re
             ),
         ));
     }
-    for file in &manifest.records.files {
-        let path = dir.join(&file.path);
-        let bytes = std::fs::read(&path).map_err(|e| input(&path, format!("recorded by the run, but {e}")))?;
-        let crc = crc32fast::hash(&bytes);
-        if bytes.len() as u64 != file.bytes || crc != file.crc32 {
-            return Err(input(
-                &path,
-                format!(
-                    "is damaged: {} bytes with CRC-32 {crc:08x} where the run recorded {} bytes with {:08x}; \
-                     `plugflow verify {}` lists every problem",
-                    bytes.len(),
-                    file.bytes,
-                    file.crc32,
-                    dir.display()
-                ),
-            ));
-        }
+    if let Some(damage) = integrity::check_all(dir, &manifest.records.files).into_iter().next() {
+        return Err(input(
+            &damage.path,
+            format!("is damaged: {}; `plugflow verify {}` lists every problem", damage.what, dir.display()),
+        ));
     }
     Ok(())
 }
@@ -140,140 +74,44 @@ impl Run {
         if !dir.is_dir() {
             return Err(input(&dir, "not a run directory (it does not exist)"));
         }
-        let scene_path = dir.join("scene.toml");
-        let text = std::fs::read_to_string(&scene_path).map_err(|e| input(&scene_path, e))?;
-        let scene: toml::Table = text.parse().map_err(|e| input(&scene_path, e))?;
         let manifest_path = dir.join("manifest.json");
         let manifest_text =
             std::fs::read_to_string(&manifest_path).map_err(|e| input(&manifest_path, e))?;
-        let manifest: ManifestSpecies =
+        let manifest: Manifest =
             serde_json::from_str(&manifest_text).map_err(|e| input(&manifest_path, e))?;
-        check_records(&dir, &text, &manifest)?;
+        check_records(&dir, &manifest)?;
         if manifest.species.is_empty() {
             return Err(input(
                 &manifest_path,
                 "has no `species` (recorded by a plugflow older than the analysis stage); rerun the scene",
             ));
         }
-        let get = |path: &str| -> Option<&toml::Value> {
-            let mut v: Option<&toml::Value> = None;
-            for (i, key) in path.split('.').enumerate() {
-                v = if i == 0 { scene.get(key) } else { v?.get(key) };
-            }
-            v
+        let Some(facts) = manifest.run else {
+            return Err(input(
+                &manifest_path,
+                format!(
+                    "has no `run` facts (recorded by a plugflow before the manifest carried them); \
+                     `plugflow migrate {}` adds them from the run's scene.toml",
+                    dir.display()
+                ),
+            ));
         };
-        let float = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
-        let lengths_value = get("box.lengths")
-            .and_then(|v| v.as_array())
-            .ok_or_else(|| input(&scene_path, "no `box.lengths`"))?;
-        let lengths: Vec<f64> = lengths_value.iter().filter_map(float).collect();
-        let lengths: [f64; 3] = lengths
-            .try_into()
-            .map_err(|_| input(&scene_path, "`box.lengths` is not three numbers"))?;
-        let walls = match scene.get("walls") {
-            None => None,
-            Some(w) => Some(Walls {
-                topology: w
-                    .get("topology")
-                    .and_then(|v| v.as_str())
-                    .unwrap_or("planar")
-                    .to_string(),
-                thickness: w.get("thickness").and_then(float).unwrap_or(1.0),
-                amplitude: w.get("amplitude").and_then(float).unwrap_or(0.0),
-                wavelength: w.get("wavelength").and_then(float),
-            }),
-        };
-        let species_index = |name: &str| manifest.species.iter().position(|s| s.name == name);
-        let body_force = match scene.get("body_force") {
-            Some(b) if b.get("kind").and_then(|v| v.as_str()) == Some("constant") => {
-                let force: Vec<f64> = b
-                    .get("force")
-                    .and_then(|v| v.as_array())
-                    .map(|a| a.iter().filter_map(float).collect())
-                    .unwrap_or_default();
-                let force: [f64; 3] = force
-                    .try_into()
-                    .map_err(|_| input(&scene_path, "`body_force.force` is not three numbers"))?;
-                let species = b
-                    .get("species")
-                    .and_then(|v| v.as_array())
-                    .map(|a| {
-                        a.iter()
-                            .filter_map(|v| v.as_str().and_then(species_index))
-                            .collect()
-                    })
-                    .unwrap_or_default();
-                let per_mass = match b.get("per").and_then(|v| v.as_str()) {
-                    None | Some("particle") => false,
-                    Some("mass") => true,
-                    Some(other) => {
-                        return Err(input(
-                            &scene_path,
-                            format!("`body_force.per` is \"{other}\", not \"particle\" or \"mass\""),
-                        ))
-                    }
-                };
-                Some(BodyForce {
-                    force,
-                    species,
-                    per_mass,
-                })
-            }
-            _ => None,
-        };
-        let classes = recorded_classes(&dir)?;
-        let wall_species = get("walls.species").and_then(|v| v.as_str()).unwrap_or("");
-        let radius_of = |name: &str| {
-            manifest
-                .species
-                .iter()
-                .find(|s| s.name == name)
-                .map_or(0.0, |s| s.radius)
-        };
-        let wall_reach = scene
-            .get("pairs")
-            .and_then(|v| v.as_array())
-            .map(|pairs| {
-                pairs
-                    .iter()
-                    .filter(|p| p.get("kind").and_then(|k| k.as_str()) == Some("dpd"))
-                    .filter_map(|p| {
-                        let species: Vec<&str> = p
-                            .get("species")?
-                            .as_array()?
-                            .iter()
-                            .filter_map(|s| s.as_str())
-                            .collect();
-                        let other = match species.as_slice() {
-                            [a, b] if *a == wall_species => *b,
-                            [a, b] if *b == wall_species => *a,
-                            _ => return None,
-                        };
-                        Some(radius_of(other) + p.get("cutoff").and_then(float).unwrap_or(1.0))
-                    })
-                    .fold(0.0, f64::max)
-            })
-            .unwrap_or(0.0);
+        let lengths = facts.lengths;
         Ok(Self {
-            title: scene
-                .get("title")
-                .and_then(|v| v.as_str())
-                .unwrap_or("")
-                .to_string(),
+            title: facts.title,
             lengths,
-            dt: get("run.dt").and_then(float).unwrap_or(0.0),
-            steps: get("run.steps").and_then(|v| v.as_integer()).unwrap_or(0) as u64,
-            equilibration_fraction: get("output.equilibration_fraction")
-                .and_then(float)
-                .unwrap_or(0.2),
+            dt: facts.dt,
+            steps: facts.steps,
+            equilibration_fraction: facts.equilibration_fraction,
             free_volume: manifest
                 .free_volume
                 .unwrap_or(lengths[0] * lengths[1] * lengths[2]),
             species: manifest.species,
-            walls,
-            body_force,
-            classes,
-            wall_reach,
+            walls: facts.walls,
+            body_force: facts.body_force,
+            classes: recorded_classes(&dir)?,
+            wall_reach: facts.wall_reach,
+            pairs: facts.pairs,
             dir,
         })
     }
@@ -281,6 +119,18 @@ impl Run {
     /// The particle frames as a lazy scan (hidden parts of a run still going are skipped).
     pub fn frames(&self) -> Result<LazyFrame> {
         scan(&self.dir.join("particles.parquet"))
+    }
+
+    /// Each closed part of the frames as a lazy scan of its own, in order (see [`crate::bins::by_part`]).
+    pub fn frame_parts(&self) -> Result<Vec<LazyFrame>> {
+        let dataset = self.dir.join("particles.parquet");
+        parts(&dataset)?
+            .iter()
+            .map(|p| {
+                LazyFrame::scan_parquet(PlRefPath::new(p.to_string_lossy().as_ref()), ScanArgsParquet::default())
+                    .map_err(polars_error(p))
+            })
+            .collect()
     }
 
     /// The thermo series as a lazy scan.
@@ -356,19 +206,9 @@ fn recorded_classes(dir: &Path) -> Result<Vec<String>> {
     let dataset = dir.join("particles.parquet");
     let mut lf = scan(&dataset)?;
     let schema = lf.collect_schema().map_err(polars_error(&dataset))?;
-    let mut classes: Vec<String> = Vec::new();
-    for name in schema.iter_names() {
-        let Some(rest) = name.strip_prefix("s_") else {
-            continue;
-        };
-        if let Some((class, component)) = rest.rsplit_once('_')
-            && COMPONENTS.contains(&component)
-            && !classes.iter().any(|c| c == class)
-        {
-            classes.push(class.to_string());
-        }
-    }
-    Ok(classes)
+    Ok(plugflow_schema::frame::classes_from_columns(
+        schema.iter_names().map(|n| n.as_str()),
+    ))
 }
 
 pub(crate) fn input(path: &Path, message: impl std::fmt::Display) -> AnalysisError {

@@ -23,7 +23,7 @@
 use polars::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::bins::{Stream, column_f64, column_u64};
+use crate::bins::{Stream, by_part, column_f64, column_u64};
 use crate::run::{Run, polars_error};
 use crate::{AnalysisError, Result};
 
@@ -349,23 +349,22 @@ impl Series {
         let is_colloid = col("species").eq(lit(colloid.map_or(-1, |c| c as i32)));
         let y = col("y").cast(DataType::Float64);
         let in_band = y.clone().gt(lit(mid - half)).and(y.lt(lit(mid + half)));
-        let rows = run
-            .frames()?
-            .with_columns([col("species").cast(DataType::Int32), mass.alias("m")])
-            .filter(in_band)
-            .group_by([col("step"), col("time")])
-            .agg([
-                (col("m") * col("vx").cast(DataType::Float64)).sum().alias("p"),
-                col("m").sum().alias("M"),
-                when(is_colloid.clone())
-                    .then(col("vx").cast(DataType::Float64))
-                    .otherwise(lit(NULL))
-                    .mean()
-                    .alias("vc"),
-            ])
-            .sort(["step"], SortMultipleOptions::default())
-            .stream()
-            .map_err(err())?;
+        let rows = by_part(run.frame_parts()?, |part| {
+            part.with_columns([col("species").cast(DataType::Int32), mass.clone().alias("m")])
+                .filter(in_band.clone())
+                .group_by([col("step"), col("time")])
+                .agg([
+                    (col("m") * col("vx").cast(DataType::Float64)).sum().alias("p"),
+                    col("m").sum().alias("M"),
+                    when(is_colloid.clone())
+                        .then(col("vx").cast(DataType::Float64))
+                        .otherwise(lit(NULL))
+                        .mean()
+                        .alias("vc"),
+                ])
+                .sort(["step"], SortMultipleOptions::default())
+        })
+        .map_err(err())?;
         let time = column_f64(&rows, "time").map_err(err())?;
         let p = column_f64(&rows, "p").map_err(err())?;
         let m = column_f64(&rows, "M").map_err(err())?;
@@ -377,18 +376,17 @@ impl Series {
         let (mut overlaps, mut deepest_gap) = (vec![0u32; steps.len()], vec![f64::NAN; steps.len()]);
         let mut capped = vec![0u32; steps.len()];
         if let Some(c) = colloid {
-            let pos = run
-                .frames()?
-                .filter(col("species").cast(DataType::Int32).eq(lit(c as i32)))
-                .select([
-                    col("step"),
-                    col("x").cast(DataType::Float64),
-                    col("y").cast(DataType::Float64),
-                    col("z").cast(DataType::Float64),
-                ])
-                .sort(["step"], SortMultipleOptions::default())
-                .stream()
-                .map_err(err())?;
+            let pos = by_part(run.frame_parts()?, |part| {
+                part.filter(col("species").cast(DataType::Int32).eq(lit(c as i32)))
+                    .select([
+                        col("step"),
+                        col("x").cast(DataType::Float64),
+                        col("y").cast(DataType::Float64),
+                        col("z").cast(DataType::Float64),
+                    ])
+                    .sort(["step"], SortMultipleOptions::default())
+            })
+            .map_err(err())?;
             let s = column_u64(&pos, "step").map_err(err())?;
             let (x, y, z) = (
                 column_f64(&pos, "x").map_err(err())?,

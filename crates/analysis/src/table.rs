@@ -229,19 +229,18 @@ pub fn write(dir: &Path, name: &str, df: &mut DataFrame) -> Result<()> {
     })?;
     let write_one = |ext: &str, df: &mut DataFrame| -> Result<()> {
         let path = dir.join(format!("{name}.{ext}"));
-        let tmp = dir.join(format!(".{name}.{ext}.partial"));
         let io = |error| AnalysisError::Io {
             path: path.clone(),
             error,
         };
-        let file = std::fs::File::create(&tmp).map_err(io)?;
+        let mut bytes: Vec<u8> = Vec::new();
         let result = if ext == "parquet" {
-            ParquetWriter::new(file).finish(df).map(|_| ())
+            ParquetWriter::new(&mut bytes).finish(df).map(|_| ())
         } else {
-            CsvWriter::new(file).finish(df)
+            CsvWriter::new(&mut bytes).finish(df)
         };
         result.map_err(crate::run::polars_error(&path))?;
-        std::fs::rename(&tmp, &path).map_err(io)
+        plugflow_schema::write_atomic(&path, &bytes).map_err(io)
     };
     write_one("parquet", df)?;
     write_one("csv", df)
@@ -251,13 +250,10 @@ pub fn write(dir: &Path, name: &str, df: &mut DataFrame) -> Result<()> {
 pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     let text =
         serde_json::to_string_pretty(value).map_err(|e| AnalysisError::Invalid(e.to_string()))?;
-    let tmp = path.with_extension("json.partial");
-    let io = |error| AnalysisError::Io {
+    plugflow_schema::write_atomic(path, text.as_bytes()).map_err(|error| AnalysisError::Io {
         path: path.to_path_buf(),
         error,
-    };
-    std::fs::write(&tmp, text).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    })
 }
 
 /// Reads a JSON summary a stage wrote (`channel.json`, `sweep.json`) back into its type.

@@ -324,3 +324,46 @@ fn a_run_recorded_before_the_checksums_resumes_and_is_checked_from_then_on() {
         let _ = std::fs::remove_dir_all(x);
     }
 }
+
+/// A run recorded before the manifest carried its resolved facts: the analysis refuses it, naming `plugflow
+/// migrate`; migrate adds the facts from the run's scene.toml (the same as a run recorded now carries: the
+/// shipped sample run's), touching nothing but manifest.json, and a second migrate leaves it as it is.
+#[test]
+fn a_run_recorded_before_the_manifest_carried_its_facts_is_migrated() {
+    let dir = scratch("migrate");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let sample = repo().join("data/sample-run");
+    for e in std::fs::read_dir(&sample).expect("sample run").flatten() {
+        let to = dir.join(e.file_name());
+        if e.path().is_dir() {
+            std::fs::create_dir_all(&to).expect("dir");
+            for f in std::fs::read_dir(e.path()).expect("dir").flatten() {
+                std::fs::copy(f.path(), to.join(f.file_name())).expect("copy");
+            }
+        } else {
+            std::fs::copy(e.path(), &to).expect("copy");
+        }
+    }
+    let manifest = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("manifest.json")).expect("manifest")).expect("json")
+    };
+    let current = manifest(&sample);
+    assert!(current["run"]["walls"]["topology"].is_string(), "the shipped sample run carries its facts");
+    let mut old = current.clone();
+    old.as_object_mut().expect("object").remove("run");
+    std::fs::write(dir.join("manifest.json"), serde_json::to_string_pretty(&old).expect("json")).expect("write");
+    let path = dir.to_str().expect("path");
+    let err = refused(&args(&["analyze", "bins", path, "--out", dir.join("a").to_str().expect("path")]));
+    assert!(err.contains("has no `run` facts") && err.contains("plugflow migrate"), "{err}");
+    let before = contents(&dir);
+    ok(&args(&["migrate", path]));
+    let after = contents(&dir);
+    let changed: Vec<&PathBuf> = after.keys().filter(|k| before.get(*k) != after.get(*k)).collect();
+    assert_eq!(changed, [Path::new("manifest.json")], "only the manifest changes");
+    assert_eq!(manifest(&dir)["run"], current["run"]);
+    ok(&args(&["analyze", "bins", path, "--out", dir.join("a").to_str().expect("path")]));
+    let again = contents(&dir);
+    ok(&args(&["migrate", path]));
+    assert_eq!(contents(&dir).get(Path::new("manifest.json")), again.get(Path::new("manifest.json")));
+    std::fs::remove_dir_all(&dir).ok();
+}

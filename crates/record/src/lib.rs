@@ -15,12 +15,13 @@
 //! reads them back and turns truncation or corruption into [`RecordError`]s that say what is wrong.
 
 pub mod frame;
-pub mod integrity;
-pub mod manifest;
 pub mod reader;
 pub mod writer;
 
 use std::path::{Path, PathBuf};
+
+/// The file contract, shared with the analysis ([`plugflow_schema`]).
+pub use plugflow_schema::{integrity, manifest};
 
 pub use arrow_array::{Float32Array, RecordBatch};
 

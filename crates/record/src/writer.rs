@@ -20,12 +20,13 @@ use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
-use plugflow_sim::thermo::ThermoSample;
+use plugflow_schema::ThermoSample;
+use plugflow_schema::thermo;
 use serde::{Deserialize, Serialize};
 
 use crate::RecordError;
 use crate::integrity::{self, RecordedFile};
-use crate::frame::{self, Frame};
+use crate::frame::{self, Frame, WallPoints};
 use crate::reader;
 
 /// MCAP topics, and the media type of their messages.
@@ -126,7 +127,7 @@ impl PartitionedParquet {
         std::fs::rename(&partial, &done).map_err(|e| RecordError::io(&done, e))?;
         self.next_part += 1;
         // The checksum is taken from the file as it lies on disk, so that it also vouches for what was written.
-        let (bytes, crc32) = integrity::checksum(&done)?;
+        let (bytes, crc32) = integrity::checksum(&done).map_err(|e| RecordError::io(&done, e))?;
         let dataset = self.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         Ok(Some(RecordedFile {
             path: format!("{dataset}/{name}"),
@@ -247,96 +248,36 @@ pub struct Recorder {
     state: RecorderState,
 }
 
-/// The wall columns of the thermo series (scenes with walls): pair force on each wall's points now, and the
-/// bounce-back impulse each has received since the start.
-pub const WALL_COLUMNS: [&str; 12] = [
-    "wall_force_lower_x",
-    "wall_force_lower_y",
-    "wall_force_lower_z",
-    "wall_force_upper_x",
-    "wall_force_upper_y",
-    "wall_force_upper_z",
-    "wall_impulse_lower_x",
-    "wall_impulse_lower_y",
-    "wall_impulse_lower_z",
-    "wall_impulse_upper_x",
-    "wall_impulse_upper_y",
-    "wall_impulse_upper_z",
-];
-
 /// Units of the `thermo.parquet` columns.
 fn thermo_units(species: &[String], meta: &Provenance) -> BTreeMap<String, String> {
-    let walls = meta.walls;
-    let mut u: BTreeMap<String, String> = [
-        ("step", "1"),
-        ("time", "tau"),
-        ("kT", "energy"),
-        ("pressure", "kT/r_c^3"),
-        ("px", "m r_c/tau"),
-        ("py", "m r_c/tau"),
-        ("pz", "m r_c/tau"),
-        ("kT_peculiar", "energy"),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v.to_string()))
-    .collect();
-    for (_, name) in &meta.temperatures {
-        u.insert(format!("kT_{name}"), "energy".into());
-    }
-    for name in species {
-        u.insert(format!("bounce_{name}"), "1 (cumulative)".into());
-    }
-    if walls {
-        for name in WALL_COLUMNS {
-            let unit = if name.contains("force") {
-                "kT/r_c"
-            } else {
-                "m r_c/tau (cumulative)"
-            };
-            u.insert(name.to_string(), unit.into());
-        }
-    }
-    u
+    thermo::columns(species, &meta.temperatures, meta.walls)
+        .into_iter()
+        .map(|c| (c.name, c.unit.to_string()))
+        .collect()
 }
 
 /// Arrow schema of `thermo.parquet`.
 fn thermo_schema(species: &[String], meta: &Provenance) -> SchemaRef {
-    let walls = meta.walls;
-    let mut fields = vec![
-        Field::new("step", DataType::UInt64, false),
-        Field::new("time", DataType::Float64, false),
-        Field::new("kT", DataType::Float64, false),
-        Field::new("pressure", DataType::Float64, false),
-        Field::new("px", DataType::Float64, false),
-        Field::new("py", DataType::Float64, false),
-        Field::new("pz", DataType::Float64, false),
-        Field::new("kT_peculiar", DataType::Float64, false),
-    ];
-    for (_, name) in &meta.temperatures {
-        fields.push(Field::new(format!("kT_{name}"), DataType::Float64, false));
-    }
-    for name in species {
-        fields.push(Field::new(
-            format!("bounce_{name}"),
-            DataType::UInt64,
-            false,
-        ));
-    }
-    if walls {
-        for name in WALL_COLUMNS {
-            fields.push(Field::new(name, DataType::Float64, false));
-        }
-    }
+    let fields: Vec<Field> = thermo::columns(species, &meta.temperatures, meta.walls)
+        .into_iter()
+        .map(|c| {
+            let kind = match c.kind {
+                thermo::Kind::U64 => DataType::UInt64,
+                thermo::Kind::F64 => DataType::Float64,
+            };
+            Field::new(c.name, kind, false)
+        })
+        .collect();
     Arc::new(Schema::new(fields))
 }
 
 impl Recorder {
-    /// A recorder for a new run in `dir`; `walls` is the batch of frozen points, if the scene has any.
+    /// A recorder for a new run in `dir`; `walls` are the frozen points, if the scene has any.
     pub fn create(
         dir: &Path,
         meta: &Provenance,
         species: &[String],
-        walls: Option<RecordBatch>,
+        walls: Option<&WallPoints>,
     ) -> Result<Self, RecordError> {
         // An earlier run in the same directory must not leave records that look like this run's.
         for stale in ["particles.parquet", "thermo.parquet"] {
@@ -344,7 +285,8 @@ impl Recorder {
         }
         let _ = std::fs::remove_file(dir.join("walls.parquet"));
         let mut r = Self::open(dir, meta, species, RecorderState::default(), Vec::new())?;
-        if let Some(batch) = walls {
+        if let Some(points) = walls {
+            let batch = frame::walls_batch(points).map_err(|e| RecordError::arrow(dir, e))?;
             let units = [
                 ("id", "1"),
                 ("species", "1"),
@@ -356,7 +298,7 @@ impl Recorder {
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect();
             write_single_parquet(&dir.join("walls.parquet"), &batch, meta, &units)?;
-            r.state.files.push(integrity::record(dir, "walls.parquet")?);
+            r.state.files.push(record_file(dir, "walls.parquet")?);
             let bytes =
                 reader::arrow_stream_bytes(&batch).map_err(|e| RecordError::arrow(dir, e))?;
             if let Some(m) = &mut r.mcap {
@@ -393,10 +335,10 @@ impl Recorder {
     fn existing_files(dir: &Path, state: &RecorderState) -> Result<Vec<RecordedFile>, RecordError> {
         let mut files = Vec::new();
         if dir.join("walls.parquet").exists() {
-            files.push(integrity::record(dir, "walls.parquet")?);
+            files.push(record_file(dir, "walls.parquet")?);
         }
         for part in closed_parts(state) {
-            files.push(integrity::record(dir, &part)?);
+            files.push(record_file(dir, &part)?);
         }
         Ok(files)
     }
@@ -484,8 +426,7 @@ impl Recorder {
 
     /// Records one frame.
     pub fn frame(&mut self, frame: &Frame) -> Result<(), RecordError> {
-        let batch = frame
-            .to_batch(&self.schema)
+        let batch = frame::to_batch(frame, &self.schema)
             .map_err(|e| RecordError::arrow(&self.dir, e))?;
         self.particles.write(&batch)?;
         let bytes =
@@ -641,6 +582,11 @@ fn properties(
             ),
         ]))
         .build()
+}
+
+/// The size and CRC-32 of the closed file `relative` in `dir`.
+fn record_file(dir: &Path, relative: &str) -> Result<RecordedFile, RecordError> {
+    integrity::record(dir, relative).map_err(|e| RecordError::io(&dir.join(relative), e))
 }
 
 /// The closed Parquet parts a recorder state counts, relative to the run directory.

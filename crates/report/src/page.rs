@@ -167,9 +167,7 @@ impl Page {
         })?;
         for (name, text) in [("report.md", self.markdown()), ("index.html", self.html())] {
             let path = dir.join(name);
-            let tmp = dir.join(format!(".{name}.partial"));
-            std::fs::write(&tmp, text)
-                .and_then(|()| std::fs::rename(&tmp, &path))
+            plugflow_schema::write_atomic(&path, text.as_bytes())
                 .map_err(|error| ReportError::Directory { path, error })?;
         }
         Ok(())

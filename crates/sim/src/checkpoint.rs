@@ -7,7 +7,6 @@
 //! per species) and wall impulse (lower then upper wall, 2 × 3 f64), and finally the SHA-256 of everything before it. Files are written to
 //! a temporary name and renamed, so a crash leaves the previous checkpoint whole.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use plugflow_core::Particles;
@@ -94,14 +93,7 @@ pub fn write(
         .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
     let digest = Sha256::digest(&buf);
     buf.extend_from_slice(&digest);
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&buf)?;
-        // The rename below must not reach the disk before the data does.
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+    plugflow_schema::write_atomic(path, &buf)
 }
 
 /// Reads a checkpoint written by [`write`], checking its magic, length and checksum.

@@ -15,6 +15,9 @@
 //! Data flows scene → engine → observer; this crate writes no files itself.
 
 pub mod body;
+pub mod capture;
+mod describe;
+mod facts;
 pub mod checkpoint;
 mod engine;
 mod error;

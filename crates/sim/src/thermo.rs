@@ -9,30 +9,8 @@
 
 use serde::Serialize;
 
-/// One row of the thermo time series.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ThermoSample {
-    pub step: u64,
-    pub time: f64,
-    #[serde(rename = "kT")]
-    pub kt: f64,
-    /// The peculiar temperature: Σ m (v − u)² over the degrees of freedom left, u the mean velocity of the
-    /// particle's species in its y slab of 0.25 r_c (3 dof per particle less 3 per occupied slab). It is the
-    /// thermostat's temperature in a flow, where the laboratory-frame kT also holds the flow's kinetic energy.
-    #[serde(rename = "kT_peculiar")]
-    pub kt_peculiar: f64,
-    /// Per species in scene order, its peculiar temperature as above; NaN for frozen species.
-    pub species_kt: Vec<f64>,
-    pub pressure: f64,
-    pub momentum: [f64; 3],
-    /// Bounce-backs since the start of the run, per species in scene order (zeros without walls).
-    pub bounce_backs: Vec<u64>,
-    /// The pair forces on the frozen points of the lower and the upper wall now (kT/r_c), and the momentum
-    /// bounce-backs have given each since the start (m·r_c/τ). Together they give the wall stress: the force
-    /// plus the impulse's rate, over the wall area.
-    pub wall_force: [[f64; 3]; 2],
-    pub wall_impulse: [[f64; 3]; 2],
-}
+pub use plugflow_schema::ThermoSample;
+pub use plugflow_schema::thermo::WALL_COLUMNS;
 
 /// Mean and block-averaged standard error of a series.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -11,16 +11,15 @@ use plugflow_analysis::table;
 use plugflow_report::page::{FigureRef, Page, Section, Table};
 use plugflow_report::paper;
 
-use crate::figures::{self, FIGURES, Select, span};
+use crate::figures;
+use crate::format::{f, json, opt};
+use crate::trends::{colloid_tau_yy, trends};
 use crate::pipeline::{Plan, PlannedRun, RunKind};
 use crate::scan;
 
 /// Where the committed derived tables of the paper-scale runs live.
 pub const PAPER_SCALE: &str = "data/paper-scale";
 
-fn json(path: &std::path::Path) -> Option<serde_json::Value> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
-}
 
 /// `runs/<name> (scene 1a2b3c…, code 4d5e6f…)` for each run a figure draws from.
 fn provenance(plan: &Plan, runs: &[&PlannedRun]) -> String {
@@ -43,317 +42,6 @@ fn provenance(plan: &Plan, runs: &[&PlannedRun]) -> String {
         ));
     }
     seen.join("; ")
-}
-
-fn f(v: f64, digits: usize) -> String {
-    if v.is_finite() { format!("{v:.digits$}") } else { "—".into() }
-}
-
-fn opt(v: Option<f64>, digits: usize) -> String {
-    v.map_or("—".into(), |v| f(v, digits))
-}
-
-struct Trend {
-    figure: &'static str,
-    paper: String,
-    ours: String,
-    verdict: &'static str,
-}
-
-fn verdict(ok: Option<bool>) -> &'static str {
-    match ok {
-        Some(true) => "reproduced",
-        Some(false) => "not reproduced",
-        None => "not tested (no data)",
-    }
-}
-
-/// The colloids' share of τ_yy (their interaction classes, configurational part), averaged over the bins: the
-/// total is dominated by the solvent's own pressure (p ≈ 23.7 for this DPD fluid).
-fn colloid_tau_yy(plan: &Plan, r: &PlannedRun) -> Option<f64> {
-    let b = table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok()?;
-    let parts: Vec<&Vec<f64>> = b
-        .iter()
-        .filter(|(k, _)| k.starts_with("tau_") && k.ends_with("_yy") && k.contains("colloid"))
-        .map(|(_, v)| v)
-        .collect();
-    let n = parts.first()?.len();
-    (n > 0).then(|| (0..n).map(|i| parts.iter().map(|v| v[i]).sum::<f64>()).sum::<f64>() / n as f64)
-}
-
-/// The values joined, or a note that there are none.
-fn list(items: Vec<String>) -> String {
-    if items.is_empty() { "no run gives this value (no plug or no layer)".into() } else { items.join("; ") }
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
-/// (max − min)/|mean|, for two values or more.
-fn relative_spread(v: &[f64]) -> Option<f64> {
-    let (lo, hi) = span(v);
-    (v.len() >= 2).then(|| (hi - lo) / mean(v).abs())
-}
-
-fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
-    let s = Select::new(plan);
-    let get = |r: &PlannedRun| channels.get(&r.name);
-    let mut out = Vec::new();
-    let planar = s.planar();
-    let by_force: Vec<&Channel> = s.by_force().into_iter().filter_map(get).collect();
-    let width_sigma = plan.analysis.width / 1.25;
-
-    let with_plug = planar.iter().filter_map(|r| get(r)).filter(|c| c.plug.is_some() && c.slip > 0.0).count();
-    out.push(Trend {
-        figure: "Fig. 4",
-        paper: "plug flow with a finite slip velocity at planar walls".into(),
-        ours: format!("{with_plug} of {} planar runs have a plug and v_s > 0", planar.len()),
-        verdict: verdict((!planar.is_empty()).then_some(with_plug == planar.len())),
-    });
-
-    let b: Vec<f64> = by_force.iter().filter_map(|c| Some(c.layer.as_ref()?.thickness_over_sigma)).collect();
-    let (lo, hi) = span(&b);
-    out.push(Trend {
-        figure: "Fig. 4",
-        paper: format!("b independent of F_D, ≈ {} σ_c at 60 %", paper::LAYER_THICKNESS_60),
-        ours: format!(
-            "b/σ_c = {} over F_D at φ = {}; rule: spread ≤ one bin ({width_sigma:.1} σ_c)",
-            b.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", "),
-            opt(s.phi(), 2)
-        ),
-        verdict: verdict((b.len() >= 2).then_some(hi - lo <= width_sigma)),
-    });
-
-    let mut b_phi: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    for r in &planar {
-        if let Some(l) = get(r).and_then(|c| c.layer.as_ref()) {
-            b_phi.entry(format!("{:.2}", r.phi.unwrap_or(0.0))).or_default().push(l.thickness_over_sigma);
-        }
-    }
-    let means: Vec<(String, f64)> = b_phi.iter().map(|(k, v)| (k.clone(), mean(v))).collect();
-    out.push(Trend {
-        figure: "Fig. 4 inset",
-        paper: "b grows as φ falls".into(),
-        ours: list(means.iter().map(|(p, b)| format!("φ {p}: b/σ_c {}", f(*b, 2))).collect()),
-        verdict: verdict((means.len() >= 2).then(|| means[0].1 > means[means.len() - 1].1)),
-    });
-
-    // Fig. 5: the normalised profiles (v − v_s)/(v_c − v_s) of the runs at the figure φ, bin by bin.
-    let normalised: Vec<Vec<f64>> = s
-        .by_force()
-        .into_iter()
-        .filter_map(|r| {
-            let c = get(r)?;
-            let v_c = c.plug.as_ref()?.velocity;
-            let bins = table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok()?;
-            Some(bins.get("vx")?.iter().map(|v| (v - c.slip) / (v_c - c.slip)).collect())
-        })
-        .collect();
-    let collapse = (normalised.len() >= 2 && normalised.iter().all(|n| n.len() == normalised[0].len())).then(|| {
-        (0..normalised[0].len())
-            .map(|k| {
-                let (lo, hi) = span(&normalised.iter().map(|n| n[k]).collect::<Vec<_>>());
-                hi - lo
-            })
-            .fold(0.0, f64::max)
-    });
-    out.push(Trend {
-        figure: "Fig. 5",
-        paper: "normalised velocity profiles nearly the same for all F_D".into(),
-        ours: format!(
-            "largest difference between the {} runs' normalised profiles at φ = {}, over the bins: {}; rule: below 0.1",
-            normalised.len(),
-            opt(s.phi(), 2),
-            opt(collapse, 3)
-        ),
-        verdict: verdict(collapse.map(|d| d < 0.1)),
-    });
-
-    let fl: Vec<f64> = by_force.iter().filter_map(|c| Some(c.layer.as_ref()?.fluctuation_ratio)).collect();
-    let spread = relative_spread(&fl);
-    out.push(Trend {
-        figure: "Fig. 6",
-        paper: "fluctuation / wall stress ratio constant in F_D for the dense suspensions".into(),
-        ours: format!(
-            "ratios {} at φ = {}; rule: (max − min)/mean < 0.25 (got {})",
-            fl.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", "),
-            opt(s.phi(), 2),
-            opt(spread, 2)
-        ),
-        verdict: verdict(spread.map(|x| x < 0.25)),
-    });
-
-    let sweep = figures::read_sweep(plan).ok();
-    if let Some(sw) = &sweep {
-        let ns: Vec<(String, f64, f64)> = sw
-            .groups
-            .iter()
-            .filter(|g| g.walls == "planar")
-            .filter_map(|g| match &g.power_law {
-                Outcome::Fit(p) => Some((g.phi.clone(), p.n, p.n_err)),
-                _ => None,
-            })
-            .collect();
-        let decreasing = ns.windows(2).all(|w| w[1].1 < w[0].1);
-        out.push(Trend {
-            figure: "Figs. 7–8",
-            paper: "shear thinning in the layer, n = 0.67 (50 %), 0.3 (60 %): n < 1, falling with φ".into(),
-            ours: list(ns.iter().map(|(p, n, e)| format!("φ {p}: n = {} ± {}", f(*n, 2), f(*e, 2))).collect()),
-            verdict: verdict((!ns.is_empty()).then(|| ns.iter().all(|x| x.1 < 1.0) && decreasing)),
-        });
-        let lines: Vec<(String, f64)> = sw
-            .groups
-            .iter()
-            .filter(|g| g.walls == "planar")
-            .filter_map(|g| match &g.wall_line {
-                Outcome::Fit(p) => Some((g.phi.clone(), p.r2)),
-                _ => None,
-            })
-            .collect();
-        out.push(Trend {
-            figure: "Fig. 12",
-            paper: "wall shear stress linear in the plug velocity (Benbow–Bridgwater, n ≈ 1)".into(),
-            ours: format!(
-                "{}; rule: R² of the line > 0.9",
-                list(lines.iter().map(|(p, r2)| format!("φ {p}: R² = {}", f(*r2, 3))).collect())
-            ),
-            verdict: verdict((!lines.is_empty()).then(|| lines.iter().all(|x| x.1 > 0.9))),
-        });
-        let ys: Vec<(String, f64, f64)> = sw
-            .groups
-            .iter()
-            .filter(|g| g.walls == "planar" && g.yield_surface.points >= 2)
-            .map(|g| (g.phi.clone(), g.yield_surface.tau_yy_mean, g.yield_surface.tau_yy_std))
-            .collect();
-        out.push(Trend {
-            figure: "Table I",
-            paper: "yield surfaces are τ_yy = const planes (−11, −13.5, −18 for 40, 50, 60 %)".into(),
-            ours: format!(
-                "{}; rule: spread < 10 % of |mean|",
-                list(ys.iter().map(|(p, m, sd)| format!("φ {p}: τ_yy = {} ± {}", f(*m, 2), f(*sd, 2))).collect())
-            ),
-            verdict: verdict((!ys.is_empty()).then(|| ys.iter().all(|x| x.2 < 0.1 * x.1.abs()))),
-        });
-    }
-
-    let txx: Vec<f64> = by_force.iter().filter_map(|c| Some(c.plug.as_ref()?.tau_xx_max_abs)).collect();
-    out.push(Trend {
-        figure: "Fig. 9",
-        paper: "τ_xx compressive, its magnitude in the plug growing with F_D".into(),
-        ours: format!("|τ_xx| in the plug over rising F_D: {}", txx.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", ")),
-        verdict: verdict((txx.len() >= 2).then(|| txx.windows(2).all(|w| w[1] > w[0]))),
-    });
-
-    let mb: Vec<(f64, f64)> = by_force.iter().map(|c| (c.momentum.residual, c.momentum.noise)).collect();
-    let noisy = mb.iter().any(|(_, n)| *n > 0.25);
-    out.push(Trend {
-        figure: "Fig. 11",
-        paper: "τ_xy linear across the channel (momentum balance)".into(),
-        ours: format!(
-            "momentum-balance residual (noise): {}; rule: residual below twice its noise, the noise below 25 %",
-            mb.iter().map(|(r, n)| format!("{} % ({} %)", f(100.0 * r, 1), f(100.0 * n, 1))).collect::<Vec<_>>().join(", ")
-        ),
-        verdict: if noisy {
-            "inconclusive (too noisy)"
-        } else {
-            verdict((!mb.is_empty()).then(|| mb.iter().all(|(r, n)| r < &(2.0 * n))))
-        },
-    });
-
-    let tyy: Vec<f64> = by_force.iter().map(|c| c.tau_yy_mean).collect();
-    // (Independence is judged by the relative spread: a difference of the means below 10 % of them.)
-    let spread = relative_spread(&tyy);
-    out.push(Trend {
-        figure: "Fig. 13",
-        paper: "τ_yy independent of F_D".into(),
-        ours: format!(
-            "τ_yy mean over rising F_D: {}; rule: (max − min)/|mean| < 0.1 (got {})",
-            tyy.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", "),
-            opt(spread, 3)
-        ),
-        verdict: verdict(spread.map(|x| x < 0.1)),
-    });
-
-    // A difference of τ_yy means counts when it exceeds twice its standard error (from the bins' block errors).
-    let tyy_err = |r: &PlannedRun| -> f64 {
-        table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet"))
-            .ok()
-            .and_then(|b| b.get("tau_yy_err").cloned())
-            .map_or(f64::NAN, |e| e.iter().map(|x| x * x).sum::<f64>().sqrt() / e.len() as f64)
-    };
-    let by_phi: Vec<(f64, f64, f64)> =
-        s.by_phi().into_iter().filter_map(|r| Some((r.phi?, get(r)?.tau_yy_mean, tyy_err(r)))).collect();
-    out.push(Trend {
-        figure: "Fig. 14",
-        paper: "|τ_yy| grows with φ".into(),
-        ours: format!(
-            "{}; rule: each step up in φ raises |τ_yy| by more than 2σ",
-            by_phi.iter().map(|(p, t, e)| format!("φ {}: τ_yy {} ± {}", f(*p, 2), f(*t, 2), f(*e, 2))).collect::<Vec<_>>().join("; ")
-        ),
-        verdict: verdict((by_phi.len() >= 2).then(|| {
-            by_phi.windows(2).all(|w| w[1].1.abs() - w[0].1.abs() > 2.0 * (w[0].2.powi(2) + w[1].2.powi(2)).sqrt())
-        })),
-    });
-
-    // The same with the colloids' interaction classes alone: the total τ_yy carries the solvent's pressure
-    // (≈ −24 here) whatever φ, which can hide the colloids' part.
-    let colloid: Vec<(f64, f64)> = s.by_phi().into_iter().filter_map(|r| Some((r.phi?, colloid_tau_yy(plan, r)?))).collect();
-    out.push(Trend {
-        figure: "Fig. 14 (colloid part)",
-        paper: "|τ_yy| grows with φ, read on the colloids' interaction classes of τ_yy (ours; the paper does not split)".into(),
-        ours: format!(
-            "{}; rule: each step up in φ raises it by more than 10 %",
-            list(colloid.iter().map(|(p, t)| format!("φ {}: {}", f(*p, 2), f(*t, 2))).collect())
-        ),
-        verdict: verdict((colloid.len() >= 2).then(|| colloid.windows(2).all(|w| w[1].1.abs() > 1.1 * w[0].1.abs()))),
-    });
-
-    let walls: Vec<(String, Option<f64>, f64, f64)> = s
-        .by_walls()
-        .into_iter()
-        .filter_map(|r| {
-            let c = get(r)?;
-            Some((r.walls.clone().unwrap_or_default(), c.plug.as_ref().map(|p| p.velocity), c.tau_yy_mean, tyy_err(r)))
-        })
-        .collect();
-    if let Some((_, Some(planar_v), planar_tyy, planar_err)) = walls.first().cloned().filter(|w| w.0 == "planar") {
-        let rough: Vec<&(String, Option<f64>, f64, f64)> = walls.iter().skip(1).collect();
-        let slow: Vec<String> = rough
-            .iter()
-            .map(|(w, v, _, _)| format!("{w}: {}", v.map_or("no plug".into(), |v| format!("{}×", f(planar_v / v, 2)))))
-            .collect();
-        out.push(Trend {
-            figure: "Table II / Fig. 16",
-            paper: format!("rough walls slow the plug (by {}× on average)", paper::ROUGH_SLOWDOWN),
-            ours: format!("planar v_c / rough v_c: {}", slow.join(", ")),
-            verdict: verdict((!rough.is_empty()).then(|| rough.iter().all(|(_, v, _, _)| v.is_none_or(|v| v < planar_v)))),
-        });
-        out.push(Trend {
-            figure: "Table II",
-            paper: "|τ_yy| larger with rough walls than planar".into(),
-            ours: format!(
-                "τ_yy mean: planar {} ± {}, {}; rule: larger by more than 2σ",
-                f(planar_tyy, 2),
-                f(planar_err, 2),
-                rough.iter().map(|(w, _, t, e)| format!("{w} {} ± {}", f(*t, 2), f(*e, 2))).collect::<Vec<_>>().join(", ")
-            ),
-            verdict: verdict((!rough.is_empty()).then(|| {
-                rough.iter().all(|(_, _, t, e)| t.abs() - planar_tyy.abs() > 2.0 * (e.powi(2) + planar_err.powi(2)).sqrt())
-            })),
-        });
-        let slowest = rough
-            .iter()
-            .min_by(|a, b| a.1.unwrap_or(0.0).total_cmp(&b.1.unwrap_or(0.0)))
-            .map(|w| w.0.clone());
-        out.push(Trend {
-            figure: "Table II",
-            paper: "the sinusoid is the slowest topology".into(),
-            ours: format!("slowest: {}", slowest.clone().unwrap_or_default()),
-            verdict: verdict(slowest.map(|w| w.starts_with("sinusoid"))),
-        });
-    }
-    out
 }
 
 /// Builds and writes the page of `plan` (report.md, index.html, speed-accuracy.csv).
@@ -550,16 +238,9 @@ pub fn write(plan: &Plan) -> Result<()> {
         });
     }
 
-    let s = Select::new(plan);
     for planned in figures::planned(plan) {
-        let (id, counterpart, caption) = FIGURES.iter().find(|f| f.0 == planned.id).copied().unwrap_or_default();
-        let runs: Vec<&PlannedRun> = match id {
-            "fig04-velocity" | "fig05-normalised" | "fig09-tau-xx" | "fig11-tau-xy" | "fig13-tau-yy" => s.by_force(),
-            "fig14-tau-yy-phi" => s.by_phi(),
-            "fig16-topology" => s.by_walls(),
-            id if id.starts_with("speed") || id == "stability" => s.scans(),
-            _ => s.planar(),
-        };
+        let figures::Figure { id, counterpart, caption, .. } = planned.figure;
+        let runs = planned.runs(plan);
         page.sections.push(Section {
             heading: format!("{counterpart}: {id}"),
             text: Vec::new(),
@@ -706,4 +387,22 @@ pub fn write(plan: &Plan) -> Result<()> {
     page.write(&plan.reports)?;
     eprintln!("wrote {} and {}", plan.reports.join("report.md").display(), plan.reports.join("index.html").display());
     Ok(())
+}
+
+/// Draws every figure the plan has data for, then the page: the report of a committed copy of a pipeline's
+/// derived tables (data/paper-scale), which has no make rules of its own. A figure with none of its inputs is
+/// left out, one that cannot be drawn from what there is is named, and the others are drawn.
+pub fn write_all(plan: &Plan) -> Result<()> {
+    for fig in figures::planned(plan) {
+        if !fig.inputs.iter().any(|p| p.exists()) {
+            continue;
+        }
+        match figures::draw(plan, fig.id) {
+            Ok(chart) => {
+                plugflow_report::save(&chart, &plan.reports.join(fig.id))?;
+            }
+            Err(e) => eprintln!("warning: figure {} not drawn: {e:#}", fig.id),
+        }
+    }
+    write(plan)
 }

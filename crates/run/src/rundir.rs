@@ -45,7 +45,7 @@ impl RunDir {
             for sp in &scene.species {
                 write!(thermo, ",bounce_{}", sp.name)?;
             }
-            for name in plugflow_record::writer::WALL_COLUMNS {
+            for name in plugflow_sim::thermo::WALL_COLUMNS {
                 write!(thermo, ",{name}")?;
             }
         }
@@ -181,10 +181,7 @@ impl RunDir {
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so readers see the old file or the new one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+    plugflow_schema::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The lock file of a run directory: held (an advisory lock, released by the system however the process ends)

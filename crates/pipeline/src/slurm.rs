@@ -201,7 +201,7 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
         let after = if k == 1 && !o.dry_run { jobs.clone() } else { Vec::new() };
         let script = array_script(plan, &runs, limit, &after, o, &bin)?;
         let path = dir.join(format!("runs-{}.sh", k + 1));
-        crate::rundir::write_atomic(&path, script.as_bytes())?;
+        plugflow_run::rundir::write_atomic(&path, script.as_bytes())?;
         let id = sbatch(&path, o.dry_run)?;
         summary.push(format!(
             "{} runs as job array {id} ({limit} min a task; the longest {:.2e} particle-steps){}",
@@ -213,13 +213,13 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
     }
     let path = dir.join("report.sh");
     let after: Vec<String> = if o.dry_run { Vec::new() } else { jobs.clone() };
-    crate::rundir::write_atomic(&path, report_script(plan, &after, o, make)?.as_bytes())?;
+    plugflow_run::rundir::write_atomic(&path, report_script(plan, &after, o, make)?.as_bytes())?;
     let report = sbatch(&path, o.dry_run)?;
     if !o.dry_run {
         let record = serde_json::json!({
-            "arrays": jobs, "report": report, "runs": stale, "submitted": plugflow_record::manifest::now()
+            "arrays": jobs, "report": report, "runs": stale, "submitted": plugflow_schema::manifest::now()
         });
-        crate::rundir::write_atomic(&dir.join("jobs.json"), serde_json::to_string_pretty(&record)?.as_bytes())?;
+        plugflow_run::rundir::write_atomic(&dir.join("jobs.json"), serde_json::to_string_pretty(&record)?.as_bytes())?;
     }
     if summary.is_empty() {
         eprintln!("every run of {} is up to date; submitted the report as job {report}", plan.name);
@@ -249,7 +249,7 @@ pub fn run_state(plan: &Plan, r: &PlannedRun) -> (String, String) {
         Some(s) => format!("step {s}"),
         None => String::new(),
     };
-    if let Some(holder) = crate::rundir::holder(&dir) {
+    if let Some(holder) = plugflow_run::rundir::holder(&dir) {
         return ("running".into(), format!("{}; {holder}", progress(last_step())));
     }
     let outcome = std::fs::read_to_string(dir.join("outcome")).unwrap_or_default();

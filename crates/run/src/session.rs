@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
-use plugflow_record::frame::{Frame, StressAverage, walls_batch};
 use plugflow_record::manifest::Manifest;
 use plugflow_record::writer::{Provenance, Recorder, RecorderState};
 use plugflow_sim::profile::SlabProfile;
 use plugflow_sim::run::{Observer, RunState, RunSummary, continue_run, is_sample_step};
 use plugflow_sim::thermo::ThermoSample;
+use plugflow_sim::capture::{self, StressAverage};
 use plugflow_sim::{Engine, EngineState, Scene, checkpoint};
 use serde::{Deserialize, Serialize};
 
@@ -96,9 +96,9 @@ impl Session<'_> {
         }
         if step.is_multiple_of(out.frame_interval) {
             let frame = if averaged {
-                Frame::with_stress(engine, &self.frozen, &self.stress.take(engine))
+                capture::frame_with_stress(engine, &self.frozen, &self.stress.take(engine))
             } else {
-                Frame::capture(engine, &self.frozen)
+                capture::frame(engine, &self.frozen)
             };
             self.recorder.frame(&frame).map_err(|e| e.to_string())?;
         }
@@ -284,6 +284,7 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
         );
         manifest.species = species_records(scene, &engine);
         manifest.free_volume = Some(scene.free_volume());
+        manifest.run = Some(scene.facts());
         if let Some(p) = engine.packing() {
             let json = serde_json::to_string_pretty(p)?;
             crate::rundir::write_atomic(&out.join("packing.json"), json.as_bytes())?;
@@ -319,11 +320,11 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
         Some((state, keep)) => Recorder::resume(out, &provenance, &names, state, keep)?,
         None => {
             let walls = if scene.walls.is_some() {
-                Some(walls_batch(&engine, &frozen)?)
+                Some(capture::wall_points(&engine, &frozen))
             } else {
                 None
             };
-            Recorder::create(out, &provenance, &names, walls)?
+            Recorder::create(out, &provenance, &names, walls.as_ref())?
         }
     };
     let first = engine.step_count();

@@ -8,7 +8,6 @@
 //! (data/paper-scale) draws the same page without the frames.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use anyhow::{Context, Result};
 use plugflow_analysis::channel::Channel;
@@ -16,19 +15,9 @@ use plugflow_analysis::table;
 use plugflow_report::page::{Section, Table};
 use plugflow_report::{Chart, Legend, Series, Style, paper};
 
+use crate::format::{f, json, pm};
 use crate::pipeline::{Plan, PlannedRun, RunKind};
 
-fn f(v: f64, digits: usize) -> String {
-    if v.is_finite() { format!("{v:.digits$}") } else { "—".into() }
-}
-
-fn pm(v: f64, e: f64, digits: usize) -> String {
-    if e.is_finite() { format!("{} ± {}", f(v, digits), f(e, digits)) } else { f(v, digits) }
-}
-
-fn json(path: &Path) -> Option<serde_json::Value> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
-}
 
 /// One analysis of a run, if it exists.
 fn channel(plan: &Plan, run: &PlannedRun, sub: Option<&str>) -> Option<Channel> {

@@ -1,4 +1,7 @@
-//! `manifest.json`: where a run's records came from (scene, code, seed, libraries, threads, times).
+//! `manifest.json`: where a run's records came from (scene, code, seed, libraries, threads, times), what it
+//! recorded (the closed files with their CRC-32), and the run's resolved facts ([`RunFacts`]): everything an
+//! analysis needs to know about the run, with the simulator's defaults applied, so that no analysis reads
+//! `scene.toml` or repeats a default.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -41,6 +44,10 @@ pub struct Manifest {
     /// The volume the mobile species fill (r_c³): the channel between the wall surfaces, or the box.
     #[serde(default)]
     pub free_volume: Option<f64>,
+    /// The run as the simulator resolved it. Absent in runs recorded before it was added (`plugflow migrate`
+    /// adds it from their `scene.toml`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<RunFacts>,
     pub sessions: Vec<Session>,
     /// The records as of the last checkpoint, for `plugflow verify` and the analysis to check the files against.
     #[serde(default)]
@@ -72,6 +79,71 @@ pub struct SpeciesRecord {
     pub frozen: bool,
 }
 
+/// The resolved facts of a run that its analysis reads: the scene's values with every default applied.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RunFacts {
+    pub title: String,
+    /// Box edges [L_x, L_y, L_z] (r_c).
+    pub lengths: [f64; 3],
+    /// Time step Δt (τ).
+    pub dt: f64,
+    /// The steps the run was first asked for (`run.steps` of `scene.toml`; a resume with `--steps` runs on
+    /// past it without changing it, so the default window of an analysis stays where it was).
+    pub steps: u64,
+    /// The leading fraction of `steps` left out of means as equilibration (`output.equilibration_fraction`).
+    pub equilibration_fraction: f64,
+    /// Steps between frames.
+    pub frame_interval: u64,
+    pub walls: Option<WallFacts>,
+    /// The constant body force, where the scene drives the flow with one.
+    pub body_force: Option<BodyForceFacts>,
+    /// Every declared pair interaction and its range.
+    pub pairs: Vec<PairRange>,
+    /// How far from a trough plane a particle centre can feel the wall points (r_c): the largest radius plus
+    /// DPD cutoff over the pairs with the wall species. Bins nearer than this hold fluid–wall virials whose wall
+    /// half is not recorded (the wall points are not in the frames). 0 without walls.
+    pub wall_reach: f64,
+}
+
+/// The walls of a channel run.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct WallFacts {
+    /// `planar`, `sinusoid`, `sawtooth` or `square`.
+    pub topology: String,
+    /// The wall species (its points are in `walls.parquet`, not in the frames).
+    pub species: String,
+    /// t_w: the lower surface's troughs are at y = t_w, the upper's at L_y − t_w (r_c).
+    pub thickness: f64,
+    /// Ridge height A above the troughs (r_c).
+    pub amplitude: f64,
+    /// λ along x (r_c), where the scene gives one.
+    pub wavelength: Option<f64>,
+}
+
+/// A constant body force.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct BodyForceFacts {
+    /// kT/r_c per particle, or per unit mass where `per_mass`.
+    pub force: [f64; 3],
+    /// Indices of the species it acts on.
+    pub species: Vec<usize>,
+    /// Particle i gets m_i·force (`per = "mass"`).
+    pub per_mass: bool,
+}
+
+/// One declared pair interaction.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PairRange {
+    /// `dpd`, `double-layer` or `lubrication`.
+    pub kind: String,
+    pub species: [String; 2],
+    /// The surface gap beyond which it acts no more (r_c): the DPD or double-layer cutoff, or the
+    /// lubrication's activation gap.
+    pub gap: f64,
+    /// The conservative amplitude a of a DPD pair (kT/r_c).
+    pub a: Option<f64>,
+}
+
 /// The git revision this binary was built from (`-dirty` when the tree had changes).
 pub fn code_revision() -> String {
     env!("PLUGFLOW_REVISION").to_string()
@@ -101,6 +173,7 @@ impl Manifest {
             crate_versions,
             species: Vec::new(),
             free_volume: None,
+            run: None,
             sessions: Vec::new(),
             records: Records::default(),
         }
@@ -137,8 +210,6 @@ impl Manifest {
 
     /// Writes `path` atomically.
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, self.to_json())?;
-        std::fs::rename(&tmp, path)
+        crate::write_atomic(path, self.to_json().as_bytes())
     }
 }

@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::RecordError;
 
 /// One closed file of a run's records, relative to the run directory.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -38,13 +37,13 @@ impl std::fmt::Display for Damage {
 }
 
 /// Size and CRC-32 of the file at `path`.
-pub fn checksum(path: &Path) -> Result<(u64, u32), RecordError> {
-    let mut file = std::fs::File::open(path).map_err(|e| RecordError::io(path, e))?;
+pub fn checksum(path: &Path) -> std::io::Result<(u64, u32)> {
+    let mut file = std::fs::File::open(path)?;
     let mut hasher = crc32fast::Hasher::new();
     let mut buf = vec![0u8; 1 << 20];
     let mut bytes = 0u64;
     loop {
-        let n = file.read(&mut buf).map_err(|e| RecordError::io(path, e))?;
+        let n = file.read(&mut buf)?;
         if n == 0 {
             break;
         }
@@ -55,7 +54,7 @@ pub fn checksum(path: &Path) -> Result<(u64, u32), RecordError> {
 }
 
 /// The record of the closed file `relative` in `dir`.
-pub fn record(dir: &Path, relative: &str) -> Result<RecordedFile, RecordError> {
+pub fn record(dir: &Path, relative: &str) -> std::io::Result<RecordedFile> {
     let (bytes, crc32) = checksum(&dir.join(relative))?;
     Ok(RecordedFile {
         path: relative.to_string(),
@@ -74,7 +73,7 @@ pub fn check(dir: &Path, file: &RecordedFile) -> Option<Damage> {
         })
     };
     match checksum(&path) {
-        Err(RecordError::Io { error, .. }) if error.kind() == std::io::ErrorKind::NotFound => {
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
             damage("missing (it was recorded, and is gone)".into())
         }
         Err(e) => damage(format!("unreadable: {e}")),

@@ -465,9 +465,8 @@ fn write_if_changed(path: &Path, text: &str) -> Result<bool> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    plugflow_schema::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(true)
 }
 
@@ -692,7 +691,7 @@ pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<
     for e in &expanded {
         check_name(&e.run.name).with_context(|| format!("{}: run name", pipeline.display()))?;
     }
-    crate::analyze::channel_specs(&file.analysis.args())
+    plugflow_analysis::options::channel_specs(&file.analysis.args())
         .with_context(|| format!("{}: [analysis]", pipeline.display()))?;
     let plan = Plan {
         name: name.to_string(),
@@ -716,7 +715,7 @@ pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<
     )?;
     for (name, settings) in plan.analysis.extra() {
         // Each is parsed as `analyze channel` would, so a misspelt criterion fails here, not in make.
-        crate::analyze::channel_specs(&settings.args())
+        plugflow_analysis::options::channel_specs(&settings.args())
             .with_context(|| format!("{}: [analysis] re-analysis {name}", pipeline.display()))?;
         write_if_changed(
             &data.join("settings").join(format!("channel-{name}.args")),
@@ -861,8 +860,8 @@ fn makefile(plan: &Plan) -> String {
         .chain(plan.runs_of(RunKind::Plain).map(|r| plan.run_target(r)))
         // The committed paper-scale tables, whose sections every page carries.
         .chain(
-            Some(Path::new(crate::report_page::PAPER_SCALE).join("plan.json"))
-                .filter(|p| p.exists() && plan.data != Path::new(crate::report_page::PAPER_SCALE)),
+            Some(Path::new(crate::page::PAPER_SCALE).join("plan.json"))
+                .filter(|p| p.exists() && plan.data != Path::new(crate::page::PAPER_SCALE)),
         )
         .collect();
     let _ = writeln!(

@@ -105,7 +105,7 @@ fn reverse_poiseuille_viscosity(dir: &Path) -> Result<Measured> {
 
 fn plug_velocity(plan: &Plan, dir: &Path) -> Result<Measured> {
     let run = Run::open(dir)?;
-    let (mut bins, spec) = crate::analyze::channel_specs(&plan.analysis.args())?;
+    let (mut bins, spec) = plugflow_analysis::options::channel_specs(&plan.analysis.args())?;
     // A scan run is short and starts developed: all of it is analysed, whatever window the study runs use.
     bins.from = None;
     bins.to = None;
