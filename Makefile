@@ -25,8 +25,10 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
 	@touch $@
 
-test: $(PYENV)/bin/python ## unit, integration and physics-validation tests, the pipeline's wiring and its report in headless Chromium, the SLURM backend on a one-node cluster where one answers (release; ~29 min on 2 cores, build included)
+test: $(PYENV)/bin/python ## formatting and clippy (warnings are errors), unit, integration and physics-validation tests, the pipeline's wiring and its report in headless Chromium, the SLURM backend on a one-node cluster where one answers (release; ~29 min on 2 cores, build included)
 	rm -rf target/test-reports
+	$(CARGO) fmt --check
+	$(CARGO) clippy --release --locked --workspace --all-targets -- -D warnings
 	PLUGFLOW_PYTHON=$(abspath $(PYENV)/bin/python) $(CARGO) test --release --locked --workspace
 	bash tests/pipeline/check.sh
 	bash tests/pipeline/slurm.sh

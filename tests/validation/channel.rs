@@ -304,7 +304,7 @@ fn rough_walls_carry_less_flux_than_planar_ones() {
     ] {
         let s = scene(name, &sets);
         let lx = s.simbox.lengths()[0];
-        let mut blocks = vec![(0.0, 0u64); BLOCKS];
+        let mut blocks = [(0.0, 0u64); BLOCKS];
         let run = profile_blocks(&s, BLOCKS, 0.5, &mut |e| {
             if let Some(b) = sample_block(&s, BLOCKS, e.step_count()) {
                 let p = e.particles();

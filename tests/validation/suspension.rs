@@ -1,7 +1,9 @@
 //! The suspension model at rest: equipartition between the solvent and the colloids, and the diffusion of a
 //! colloid in the solvent against Stokes–Einstein.
 
-use plugflow_validation::{mean_and_stderr, polyfit, reverse_poiseuille_viscosity, run, run_observed, scene};
+use plugflow_validation::{
+    mean_and_stderr, polyfit, reverse_poiseuille_viscosity, run, run_observed, scene,
+};
 
 /// Quantity: the temperature of each species in an equilibrium suspension at φ = 0.40
 /// (`suspension-equilibrium.toml`). Reference: kT = 1, the thermostat (equipartition). Tolerance: 2 % (the
@@ -17,8 +19,19 @@ fn both_species_of_an_equilibrium_suspension_hold_the_thermostat_temperature() {
             "φ = 0.40 equilibrium: kT({}) = {:.4} ± {:.4} ({} particles)",
             sp.name, t.mean, t.stderr, sp.particles
         );
-        assert!(t.stderr < 0.005, "{}: error bar {} too large to judge 2 %", sp.name, t.stderr);
-        assert!((t.mean - 1.0).abs() < 0.02, "{}: kT = {} ± {}", sp.name, t.mean, t.stderr);
+        assert!(
+            t.stderr < 0.005,
+            "{}: error bar {} too large to judge 2 %",
+            sp.name,
+            t.stderr
+        );
+        assert!(
+            (t.mean - 1.0).abs() < 0.02,
+            "{}: kT = {} ± {}",
+            sp.name,
+            t.mean,
+            t.stderr
+        );
     }
 }
 
@@ -36,7 +49,11 @@ fn both_species_of_an_equilibrium_suspension_hold_the_thermostat_temperature() {
 #[test]
 fn a_colloid_diffuses_with_a_hydrodynamic_radius_within_its_coupling_shell() {
     let s = scene("colloid-diffusion.toml", &[]);
-    let colloid = s.species.iter().position(|sp| sp.radius > 0.0).expect("colloids") as u16;
+    let colloid = s
+        .species
+        .iter()
+        .position(|sp| sp.radius > 0.0)
+        .expect("colloids") as u16;
     let l = s.simbox.lengths();
     let every = 10u64;
     let equilibrated = (s.output.equilibration_fraction * s.steps as f64) as u64;
@@ -67,7 +84,10 @@ fn a_colloid_diffuses_with_a_hydrodynamic_radius_within_its_coupling_shell() {
     });
     let dt = s.dt * every as f64;
     let lags: Vec<usize> = (3..=12).map(|t| (t as f64 / dt).round() as usize).collect();
-    let d_per_colloid: Vec<f64> = paths.values().map(|path| diffusion(path, &lags, dt)).collect();
+    let d_per_colloid: Vec<f64> = paths
+        .values()
+        .map(|path| diffusion(path, &lags, dt))
+        .collect();
     // The error bar: the spread of the estimates from ten consecutive stretches of the trajectory.
     let d_per_stretch: Vec<f64> = paths
         .values()
@@ -89,7 +109,8 @@ fn a_colloid_diffuses_with_a_hydrodynamic_radius_within_its_coupling_shell() {
     let radius_for = |d: f64| {
         let mut r_h = r;
         for _ in 0..50 {
-            r_h = s.kt / (6.0 * pi * eta * d) * (1.0 - 2.837 * r_h / box_l + 4.19 * (r_h / box_l).powi(3));
+            r_h = s.kt / (6.0 * pi * eta * d)
+                * (1.0 - 2.837 * r_h / box_l + 4.19 * (r_h / box_l).powi(3));
         }
         r_h
     };
@@ -104,7 +125,10 @@ fn a_colloid_diffuses_with_a_hydrodynamic_radius_within_its_coupling_shell() {
         d / slip
     );
     // The bracket is 1.4 r_c wide; an error bar of a fifth of R resolves where in it R_h lies.
-    assert!(r_h_err < 0.2 * r, "error bar {r_h_err} on R_h too large to judge");
+    assert!(
+        r_h_err < 0.2 * r,
+        "error bar {r_h_err} on R_h too large to judge"
+    );
     let (lo, hi) = (2.0 / 3.0 * r, r + 1.0);
     assert!(
         r_h > lo - 2.0 * r_h_err && r_h < hi + 2.0 * r_h_err,
@@ -120,7 +144,11 @@ fn diffusion(path: &[[f64; 3]], lags: &[usize], dt: f64) -> f64 {
         .map(|&k| {
             let n = path.len() - k;
             (0..n)
-                .map(|o| (0..3).map(|a| (path[o + k][a] - path[o][a]).powi(2)).sum::<f64>())
+                .map(|o| {
+                    (0..3)
+                        .map(|a| (path[o + k][a] - path[o][a]).powi(2))
+                        .sum::<f64>()
+                })
                 .sum::<f64>()
                 / n as f64
         })

@@ -113,12 +113,20 @@ fn groot_warren_lambda_0_65_holds_kt_within_half_a_percent_at_dt_0_01() {
 fn the_splitting_integrator_matches_lammps_fix_shardlow_at_dt_0_05() {
     let s = scene(
         "fluid.toml",
-        &["integrator={ kind = \"shardlow\" }", "run.dt=0.05", "run.steps=1200"],
+        &[
+            "integrator={ kind = \"shardlow\" }",
+            "run.dt=0.05",
+            "run.steps=1200",
+        ],
     );
     let r = run(&s);
     let lammps = lammps_reference_in("lammps-shardlow.json", 0.05);
     report("splitting, Δt = 0.05", &r, Some(&lammps));
-    assert!(r.temperature_stderr < 1.5e-3, "run too short: kT stderr {}", r.temperature_stderr);
+    assert!(
+        r.temperature_stderr < 1.5e-3,
+        "run too short: kT stderr {}",
+        r.temperature_stderr
+    );
     let sigma = (r.temperature_stderr.powi(2) + lammps.temperature_stderr.powi(2)).sqrt();
     let diff = (r.temperature_mean - lammps.temperature).abs();
     assert!(
@@ -129,5 +137,11 @@ fn the_splitting_integrator_matches_lammps_fix_shardlow_at_dt_0_05() {
         3.0 * sigma
     );
     let rel = (r.pressure_mean - lammps.pressure).abs() / lammps.pressure;
-    assert!(rel < 0.002, "p = {} vs LAMMPS {}: {:.3} % apart", r.pressure_mean, lammps.pressure, 100.0 * rel);
+    assert!(
+        rel < 0.002,
+        "p = {} vs LAMMPS {}: {:.3} % apart",
+        r.pressure_mean,
+        lammps.pressure,
+        100.0 * rel
+    );
 }

@@ -19,7 +19,6 @@ use serde::Serialize;
 use crate::run::{COMPONENTS, Run, polars_error};
 use crate::{AnalysisError, Result};
 
-
 /// The most bins a profile may have.
 pub const MAX_BINS: usize = 100_000;
 /// How the kinetic part of the stress is taken.
@@ -257,8 +256,11 @@ impl Profile {
                 })
                 .map_err(err())?;
                 let bins = column_i64(&sums, "bin").map_err(err())?;
-                let columns: Vec<Vec<f64>> =
-                    ["px", "py", "pz", "m"].iter().map(|c| column_f64(&sums, c)).collect::<PolarsResult<_>>().map_err(err())?;
+                let columns: Vec<Vec<f64>> = ["px", "py", "pz", "m"]
+                    .iter()
+                    .map(|c| column_f64(&sums, c))
+                    .collect::<PolarsResult<_>>()
+                    .map_err(err())?;
                 let mut total: std::collections::BTreeMap<i64, [f64; 4]> = Default::default();
                 for (row, bin) in bins.iter().enumerate() {
                     let t = total.entry(*bin).or_insert([0.0; 4]);
@@ -282,7 +284,11 @@ impl Profile {
         let base = move |part: LazyFrame| {
             let frames = select(part);
             match &flow {
-                None => frames.with_columns([lit(0.0).alias("ux"), lit(0.0).alias("uy"), lit(0.0).alias("uz")]),
+                None => frames.with_columns([
+                    lit(0.0).alias("ux"),
+                    lit(0.0).alias("uy"),
+                    lit(0.0).alias("uz"),
+                ]),
                 Some(flow) => frames.join(
                     flow.clone().lazy(),
                     [col("bin")],
@@ -703,10 +709,15 @@ impl Stream for LazyFrame {
 /// differed in the 16th digit between two analyses of one run); the in-memory engine over the whole dataset is
 /// repeatable but held 1.3 GB for a paper-scale run. A query whose groups span parts (the bins' mean flow)
 /// returns partial sums, which its caller adds up in part order.
-pub(crate) fn by_part(parts: Vec<LazyFrame>, query: impl Fn(LazyFrame) -> LazyFrame) -> PolarsResult<DataFrame> {
+pub(crate) fn by_part(
+    parts: Vec<LazyFrame>,
+    query: impl Fn(LazyFrame) -> LazyFrame,
+) -> PolarsResult<DataFrame> {
     let mut out: Option<DataFrame> = None;
     for part in parts {
-        let df = query(part).collect_with_engine(Engine::InMemory)?.unwrap_single();
+        let df = query(part)
+            .collect_with_engine(Engine::InMemory)?
+            .unwrap_single();
         match &mut out {
             None => out = Some(df),
             Some(acc) => {

@@ -397,12 +397,20 @@ impl Channel {
             let edge_at = |ye: f64, from_lower: bool| -> Edge {
                 let j = y.iter().position(|&c| c >= ye).unwrap_or(n - 1).max(1);
                 let i = j - 1;
-                let t = if y[j] > y[i] { (ye - y[i]) / (y[j] - y[i]) } else { 0.0 };
+                let t = if y[j] > y[i] {
+                    (ye - y[i]) / (y[j] - y[i])
+                } else {
+                    0.0
+                };
                 let at = |f: &[f64]| f[i] + t * (f[j] - f[i]);
                 let mirror = if from_lower { 1.0 } else { -1.0 };
                 Edge {
                     y: ye,
-                    thickness: if from_lower { ye - y_lower } else { y_upper - ye },
+                    thickness: if from_lower {
+                        ye - y_lower
+                    } else {
+                        y_upper - ye
+                    },
                     thickness_err: f64::NAN,
                     tau_xx: at(&txx),
                     tau_xy: mirror * at(&txy),
@@ -422,15 +430,16 @@ impl Channel {
                 }
             };
             // Linear interpolation of where the sequence `f` along `order` first reaches `target` (rising).
-            let crossing = |order: &[usize], f: &dyn Fn(usize) -> f64, target: f64| -> Option<f64> {
-                let pos = order.iter().position(|&i| f(i) >= target)?;
-                if pos == 0 {
-                    return None;
-                }
-                let (i, j) = (order[pos - 1], order[pos]);
-                let t = (target - f(i)) / (f(j) - f(i));
-                Some(y[i] + t * (y[j] - y[i]))
-            };
+            let crossing =
+                |order: &[usize], f: &dyn Fn(usize) -> f64, target: f64| -> Option<f64> {
+                    let pos = order.iter().position(|&i| f(i) >= target)?;
+                    if pos == 0 {
+                        return None;
+                    }
+                    let (i, j) = (order[pos - 1], order[pos]);
+                    let t = (target - f(i)) / (f(j) - f(i));
+                    Some(y[i] + t * (y[j] - y[i]))
+                };
             // The layer proper: from the steepest bin towards the centre (a slip zone at the wall is not part of
             // the layer's constitutive law, and the bins across its kink mix the two).
             let from_steepest = |from_lower: bool| -> Vec<usize> {
@@ -472,10 +481,16 @@ impl Channel {
                         let slope = (y[j] - y[i]) / (v[j] - v[i]);
                         let u = (target - v[i]) / (v[j] - v[i]);
                         let e = |k: usize| kept[k].velocity[0].err;
-                        let ws = if from_lower { first_inside } else { last_inside };
-                        let target_err2 = ((1.0 - spec.factor) * e(ws)).powi(2) + (spec.factor * p.velocity_err).powi(2);
+                        let ws = if from_lower {
+                            first_inside
+                        } else {
+                            last_inside
+                        };
+                        let target_err2 = ((1.0 - spec.factor) * e(ws)).powi(2)
+                            + (spec.factor * p.velocity_err).powi(2);
                         err = slope.abs()
-                            * (target_err2 + ((u - 1.0) * e(i)).powi(2) + (u * e(j)).powi(2)).sqrt();
+                            * (target_err2 + ((u - 1.0) * e(i)).powi(2) + (u * e(j)).powi(2))
+                                .sqrt();
                         ye
                     }
                     YieldCriterion::ShearRate => {
@@ -500,7 +515,11 @@ impl Channel {
                         let mirror = if from_lower { 1.0 } else { -1.0 };
                         let (c0, c1) = (line.coefficients[0], line.coefficients[1]);
                         let ye = (mirror * tau_y - c0) / c1;
-                        let (lo, hi) = if from_lower { (y_lower, p.hi) } else { (p.lo, y_upper) };
+                        let (lo, hi) = if from_lower {
+                            (y_lower, p.hi)
+                        } else {
+                            (p.lo, y_upper)
+                        };
                         if !(ye > lo && ye < hi) {
                             return None;
                         }

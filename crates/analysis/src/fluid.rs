@@ -14,7 +14,6 @@
 //! Errors: g(r) per bin and kT_conf from the spread of `blocks` consecutive blocks of frames; D from the spread
 //! of the per-block slopes.
 
-
 use polars::prelude::*;
 use serde::Serialize;
 
@@ -36,7 +35,12 @@ pub struct FluidSpec {
 
 impl Default for FluidSpec {
     fn default() -> Self {
-        Self { bin: 0.02, r_max: 2.5, from: None, blocks: 8 }
+        Self {
+            bin: 0.02,
+            r_max: 2.5,
+            from: None,
+            blocks: 8,
+        }
     }
 }
 
@@ -67,14 +71,21 @@ impl Fluid {
     pub fn analyze(run: &Run, spec: &FluidSpec) -> Result<Self> {
         let bad = |m: String| input(&run.dir, m);
         if run.species.len() != 1 || run.walls.is_some() {
-            return Err(bad("the fluid analysis takes a periodic one-species fluid".into()));
+            return Err(bad(
+                "the fluid analysis takes a periodic one-species fluid".into()
+            ));
         }
         let (a, cutoff) = dpd_pair(run)?;
         let l = run.lengths;
         if spec.r_max > 0.5 * l.iter().copied().fold(f64::INFINITY, f64::min) || spec.bin <= 0.0 {
-            return Err(bad(format!("g(r) to r = {} needs a box at least twice as wide, and a positive bin", spec.r_max)));
+            return Err(bad(format!(
+                "g(r) to r = {} needs a box at least twice as wide, and a positive bin",
+                spec.r_max
+            )));
         }
-        let from = spec.from.unwrap_or(run.equilibration_fraction * run.steps as f64 * run.dt);
+        let from = spec
+            .from
+            .unwrap_or(run.equilibration_fraction * run.steps as f64 * run.dt);
         let df = run
             .frames()?
             .filter(col("time").gt_eq(lit(from)))
@@ -106,7 +117,11 @@ impl Fluid {
         starts.push(step.len());
         let frames = starts.len() - 1;
         if frames < spec.blocks.max(2) {
-            return Err(AnalysisError::TooFewPoints { what: "fluid frames".into(), points: frames, needed: spec.blocks.max(2) });
+            return Err(AnalysisError::TooFewPoints {
+                what: "fluid frames".into(),
+                points: frames,
+                needed: spec.blocks.max(2),
+            });
         }
         let n = starts[1] - starts[0];
         if starts.windows(2).any(|w| w[1] - w[0] != n) {
@@ -141,7 +156,10 @@ impl Fluid {
                     laplacian[f] += 2.0 * (a / cutoff - 2.0 * a * w / r);
                 }
             });
-            grad2[f] = force.iter().map(|g| g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sum();
+            grad2[f] = force
+                .iter()
+                .map(|g| g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+                .sum();
         }
         let kt_configurational = block_ratio(&grad2, &laplacian, spec.blocks);
         let volume = l[0] * l[1] * l[2];
@@ -154,13 +172,20 @@ impl Fluid {
                 let norm = 0.5 * n as f64 * density * shell;
                 let series: Vec<f64> = histograms.iter().map(|h| h[b] / norm).collect();
                 let s = block_mean(&series, spec.blocks);
-                RdfBin { r: 0.5 * (r0 + r1), g: s.mean, err: s.err }
+                RdfBin {
+                    r: 0.5 * (r0 + r1),
+                    g: s.mean,
+                    err: s.err,
+                }
             })
             .collect();
         let frame_time: Vec<f64> = starts[..frames].iter().map(|&s| time[s]).collect();
         let diffusion = self_diffusion(&x, &y, &z, &starts, &frame_time, l, spec.blocks);
         Ok(Self {
-            run: run.dir.file_name().map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
+            run: run
+                .dir
+                .file_name()
+                .map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
             spec: spec.clone(),
             frames,
             window: (frame_time[0], frame_time[frames - 1]),
@@ -182,7 +207,9 @@ fn dpd_pair(run: &Run) -> Result<(f64, f64)> {
         .iter()
         .find(|p| p.kind == "dpd")
         .ok_or_else(|| input(&path, "no DPD pair"))?;
-    let a = pair.a.ok_or_else(|| input(&path, "the DPD pair has no a"))?;
+    let a = pair
+        .a
+        .ok_or_else(|| input(&path, "the DPD pair has no a"))?;
     Ok((a, pair.gap))
 }
 
@@ -223,7 +250,11 @@ fn self_diffusion(
             let (mut stt, mut sm) = (0.0, 0.0);
             for &lag in &lags {
                 let msd = (0..n)
-                    .map(|i| (0..3).map(|a| (unwrapped[f0 + lag][i][a] - unwrapped[f0][i][a]).powi(2)).sum::<f64>())
+                    .map(|i| {
+                        (0..3)
+                            .map(|a| (unwrapped[f0 + lag][i][a] - unwrapped[f0][i][a]).powi(2))
+                            .sum::<f64>()
+                    })
                     .sum::<f64>()
                     / n as f64;
                 let t = time[f0 + lag] - time[f0];
@@ -248,7 +279,9 @@ impl Cells {
         let dims = l.map(|li| ((li / reach).floor() as usize).max(1));
         let mut members = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
         for (i, r) in p.iter().enumerate() {
-            let c = [0, 1, 2].map(|a| ((r[a].rem_euclid(l[a]) / l[a] * dims[a] as f64) as usize).min(dims[a] - 1));
+            let c = [0, 1, 2].map(|a| {
+                ((r[a].rem_euclid(l[a]) / l[a] * dims[a] as f64) as usize).min(dims[a] - 1)
+            });
             members[(c[0] * dims[1] + c[1]) * dims[2] + c[2]].push(i);
         }
         Self { dims, members }
@@ -281,7 +314,11 @@ impl Cells {
                     near.dedup();
                     for &other in near.iter().filter(|&&o| o >= here) {
                         for (k, &i) in self.members[here].iter().enumerate() {
-                            let js = if other == here { &self.members[here][k + 1..] } else { &self.members[other][..] };
+                            let js = if other == here {
+                                &self.members[here][k + 1..]
+                            } else {
+                                &self.members[other][..]
+                            };
                             for &j in js {
                                 f(i, j);
                             }

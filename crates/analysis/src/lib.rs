@@ -66,13 +66,17 @@ pub type Result<T> = std::result::Result<T, AnalysisError>;
 
 /// JSON has no NaN: serde_json writes a NaN as null, and the summaries are read back (the sweep and the report
 /// stages) with null as NaN again.
-pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<f64, D::Error> {
     use serde::Deserialize;
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// As [`nan_if_null`], for each element of a list.
-pub(crate) fn nans_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<f64>, D::Error> {
+pub(crate) fn nans_if_null<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<f64>, D::Error> {
     use serde::Deserialize;
     Ok(Vec::<Option<f64>>::deserialize(d)?
         .into_iter()

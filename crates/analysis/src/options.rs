@@ -171,4 +171,3 @@ pub fn channel_specs(args: &[String]) -> Result<(BinSpec, ChannelSpec), clap::Er
     let o = ChannelOptions::try_parse_from(args)?;
     Ok((o.bins.spec(), o.channel.spec()))
 }
-

@@ -48,7 +48,10 @@ fn check_records(dir: &Path, manifest: &Manifest) -> Result<()> {
     use sha2::Digest;
     let scene_path = dir.join("scene.toml");
     let scene = std::fs::read(&scene_path).map_err(|e| input(&scene_path, e))?;
-    let sha: String = sha2::Sha256::digest(&scene).iter().map(|b| format!("{b:02x}")).collect();
+    let sha: String = sha2::Sha256::digest(&scene)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     if !manifest.scene_sha256.is_empty() && sha != manifest.scene_sha256 {
         return Err(input(
             &scene_path,
@@ -59,10 +62,17 @@ fn check_records(dir: &Path, manifest: &Manifest) -> Result<()> {
             ),
         ));
     }
-    if let Some(damage) = integrity::check_all(dir, &manifest.records.files).into_iter().next() {
+    if let Some(damage) = integrity::check_all(dir, &manifest.records.files)
+        .into_iter()
+        .next()
+    {
         return Err(input(
             &damage.path,
-            format!("is damaged: {}; `plugflow verify {}` lists every problem", damage.what, dir.display()),
+            format!(
+                "is damaged: {}; `plugflow verify {}` lists every problem",
+                damage.what,
+                dir.display()
+            ),
         ));
     }
     Ok(())
@@ -127,8 +137,11 @@ impl Run {
         parts(&dataset)?
             .iter()
             .map(|p| {
-                LazyFrame::scan_parquet(PlRefPath::new(p.to_string_lossy().as_ref()), ScanArgsParquet::default())
-                    .map_err(polars_error(p))
+                LazyFrame::scan_parquet(
+                    PlRefPath::new(p.to_string_lossy().as_ref()),
+                    ScanArgsParquet::default(),
+                )
+                .map_err(polars_error(p))
             })
             .collect()
     }
@@ -158,7 +171,12 @@ impl Run {
     pub fn driving(&self, species: usize) -> f64 {
         match &self.body_force {
             Some(b) if b.species.contains(&species) => {
-                b.force[0] * if b.per_mass { self.species[species].mass } else { 1.0 }
+                b.force[0]
+                    * if b.per_mass {
+                        self.species[species].mass
+                    } else {
+                        1.0
+                    }
             }
             _ => 0.0,
         }

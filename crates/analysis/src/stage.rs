@@ -93,7 +93,11 @@ pub fn channel(
         kept.skip_edges()?;
     }
     write_profile(out, &kept, start.elapsed().as_secs_f64())?;
-    table::write(out, "momentum", &mut table::momentum_frame(&channel).map_err(polars_error(out))?)?;
+    table::write(
+        out,
+        "momentum",
+        &mut table::momentum_frame(&channel).map_err(polars_error(out))?,
+    )?;
     table::write_json(&out.join("channel.json"), &channel)?;
     Ok(channel)
 }
@@ -119,6 +123,10 @@ pub fn fluid(run: &Run, spec: &FluidSpec, out: &Path) -> Result<Fluid> {
 /// One run of a sweep: analysed, or why not.
 pub type SweepRun = std::result::Result<Channel, String>;
 
+/// What a sweep gives: the laws across runs, the channel quantities of the runs analysed, and (run, error) for
+/// those that could not be.
+pub type SweepOutcome = (Sweep, Vec<Channel>, Vec<(String, String)>);
+
 /// Laws across runs (sweep.json, runs.*, topology.*, and each run's channel.json under `out/runs/`). Each of
 /// `dirs` is a run directory, or the output directory of an earlier `analyze channel` (then its channel.json is
 /// read back). A run that cannot be analysed does not stop the others: it is listed in sweep.json under
@@ -130,7 +138,7 @@ pub fn sweep(
     steady: Option<&SteadySpec>,
     out: &Path,
     each: &mut dyn FnMut(usize, &Path, &SweepRun, f64),
-) -> Result<(Sweep, Vec<Channel>, Vec<(String, String)>)> {
+) -> Result<SweepOutcome> {
     let mut channels = Vec::with_capacity(dirs.len());
     let mut failed: Vec<(String, String)> = Vec::new();
     for (i, dir) in dirs.iter().enumerate() {
@@ -144,7 +152,8 @@ pub fn sweep(
         let outcome: SweepRun = if analysed.is_file() && !dir.join("manifest.json").exists() {
             table::read_json::<Channel>(&analysed)
         } else {
-            Run::open(dir).and_then(|r| channel(&r, bins, spec, steady, &out.join("runs").join(&name)))
+            Run::open(dir)
+                .and_then(|r| channel(&r, bins, spec, steady, &out.join("runs").join(&name)))
         }
         .map_err(|e| e.to_string());
         each(i, dir, &outcome, t.elapsed().as_secs_f64());
@@ -154,8 +163,16 @@ pub fn sweep(
         }
     }
     let sweep = Sweep::new(&channels);
-    table::write(out, "runs", &mut table::runs_frame(&channels).map_err(polars_error(out))?)?;
-    table::write(out, "topology", &mut table::topology_frame(&sweep).map_err(polars_error(out))?)?;
+    table::write(
+        out,
+        "runs",
+        &mut table::runs_frame(&channels).map_err(polars_error(out))?,
+    )?;
+    table::write(
+        out,
+        "topology",
+        &mut table::topology_frame(&sweep).map_err(polars_error(out))?,
+    )?;
     #[derive(Serialize)]
     struct Failed<'a> {
         run: &'a str,
@@ -169,7 +186,10 @@ pub fn sweep(
     }
     let file = SweepFile {
         sweep: &sweep,
-        failed: failed.iter().map(|(run, error)| Failed { run, error }).collect(),
+        failed: failed
+            .iter()
+            .map(|(run, error)| Failed { run, error })
+            .collect(),
     };
     table::write_json(&out.join("sweep.json"), &file)?;
     Ok((sweep, channels, failed))

@@ -166,9 +166,9 @@ pub struct Series {
 /// Student's t at 97.5 % (two-sided 95 %) for `dof` degrees of freedom.
 pub fn t_critical(dof: usize) -> f64 {
     const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
-        2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
-        2.045, 2.042,
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
     ];
     match dof {
         0 => f64::INFINITY,
@@ -187,7 +187,9 @@ pub fn drift_test(
     blocks: usize,
     max_drift: f64,
 ) -> Option<DriftTest> {
-    let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= from && t[i] <= to && v[i].is_finite()).collect();
+    let idx: Vec<usize> = (0..t.len())
+        .filter(|&i| t[i] >= from && t[i] <= to && v[i].is_finite())
+        .collect();
     if blocks < 3 || idx.len() < 2 * blocks {
         return None;
     }
@@ -195,7 +197,11 @@ pub fn drift_test(
     let (mut bt, mut bv) = (Vec::with_capacity(blocks), Vec::with_capacity(blocks));
     for b in 0..blocks {
         // The last block takes the remainder.
-        let chunk = if b + 1 == blocks { &idx[b * per..] } else { &idx[b * per..(b + 1) * per] };
+        let chunk = if b + 1 == blocks {
+            &idx[b * per..]
+        } else {
+            &idx[b * per..(b + 1) * per]
+        };
         bt.push(chunk.iter().map(|&i| t[i]).sum::<f64>() / chunk.len() as f64);
         bv.push(chunk.iter().map(|&i| v[i]).sum::<f64>() / chunk.len() as f64);
     }
@@ -243,7 +249,8 @@ pub fn statistical_inefficiency(x: &[f64]) -> f64 {
     }
     let mut g = 1.0;
     for k in 1..n - 1 {
-        let c = (0..n - k).map(|i| (x[i] - m) * (x[i + k] - m)).sum::<f64>() / ((n - k) as f64 * var);
+        let c =
+            (0..n - k).map(|i| (x[i] - m) * (x[i + k] - m)).sum::<f64>() / ((n - k) as f64 * var);
         if c <= 0.0 {
             break;
         }
@@ -262,7 +269,8 @@ pub fn steady_start(t: &[f64], v: &[f64], spec: &SteadySpec) -> Result<SeriesVer
             needed: 2 * spec.blocks,
         });
     };
-    if !(spec.min_window > 0.0 && spec.min_window <= 1.0) || spec.candidates < 1 || spec.blocks < 3 {
+    if !(spec.min_window > 0.0 && spec.min_window <= 1.0) || spec.candidates < 1 || spec.blocks < 3
+    {
         return Err(AnalysisError::Invalid(format!(
             "steady-state test: min_window {} must be in (0, 1], candidates {} at least 1, blocks {} at least 3",
             spec.min_window, spec.candidates, spec.blocks
@@ -274,20 +282,27 @@ pub fn steady_start(t: &[f64], v: &[f64], spec: &SteadySpec) -> Result<SeriesVer
         .map(|k| first + k as f64 * span / spec.candidates as f64)
         .filter(|&s| s <= latest + 1e-9 * span.max(1.0))
         .collect();
-    let last_window = drift_test(t, v, latest, last, spec.blocks, spec.max_drift).ok_or_else(|| {
-        AnalysisError::TooFewPoints {
-            what: format!("steady-state test over the last {} of the run", spec.min_window),
-            points: t.iter().filter(|&&x| x >= latest).count(),
-            needed: 2 * spec.blocks,
-        }
-    })?;
+    let last_window =
+        drift_test(t, v, latest, last, spec.blocks, spec.max_drift).ok_or_else(|| {
+            AnalysisError::TooFewPoints {
+                what: format!(
+                    "steady-state test over the last {} of the run",
+                    spec.min_window
+                ),
+                points: t.iter().filter(|&&x| x >= latest).count(),
+                needed: 2 * spec.blocks,
+            }
+        })?;
     // The candidate that keeps the most uncorrelated samples (Chodera, J. Chem. Theory Comput. 12, 1799 (2016)):
     // a transient left in the window inflates its statistical inefficiency more than the frames it adds.
     let best = starts
         .iter()
         .copied()
         .map(|s0| {
-            let x: Vec<f64> = (0..t.len()).filter(|&i| t[i] >= s0 && v[i].is_finite()).map(|i| v[i]).collect();
+            let x: Vec<f64> = (0..t.len())
+                .filter(|&i| t[i] >= s0 && v[i].is_finite())
+                .map(|i| v[i])
+                .collect();
             (s0, x.len() as f64 / statistical_inefficiency(&x))
         })
         .max_by(|a, b| a.1.total_cmp(&b.1))
@@ -350,19 +365,24 @@ impl Series {
         let y = col("y").cast(DataType::Float64);
         let in_band = y.clone().gt(lit(mid - half)).and(y.lt(lit(mid + half)));
         let rows = by_part(run.frame_parts()?, |part| {
-            part.with_columns([col("species").cast(DataType::Int32), mass.clone().alias("m")])
-                .filter(in_band.clone())
-                .group_by([col("step"), col("time")])
-                .agg([
-                    (col("m") * col("vx").cast(DataType::Float64)).sum().alias("p"),
-                    col("m").sum().alias("M"),
-                    when(is_colloid.clone())
-                        .then(col("vx").cast(DataType::Float64))
-                        .otherwise(lit(NULL))
-                        .mean()
-                        .alias("vc"),
-                ])
-                .sort(["step"], SortMultipleOptions::default())
+            part.with_columns([
+                col("species").cast(DataType::Int32),
+                mass.clone().alias("m"),
+            ])
+            .filter(in_band.clone())
+            .group_by([col("step"), col("time")])
+            .agg([
+                (col("m") * col("vx").cast(DataType::Float64))
+                    .sum()
+                    .alias("p"),
+                col("m").sum().alias("M"),
+                when(is_colloid.clone())
+                    .then(col("vx").cast(DataType::Float64))
+                    .otherwise(lit(NULL))
+                    .mean()
+                    .alias("vc"),
+            ])
+            .sort(["step"], SortMultipleOptions::default())
         })
         .map_err(err())?;
         let time = column_f64(&rows, "time").map_err(err())?;
@@ -373,7 +393,8 @@ impl Series {
         let steps = column_u64(&rows, "step").map_err(err())?;
 
         // Overlaps: every colloid pair of each frame, minimum image along the periodic x and z.
-        let (mut overlaps, mut deepest_gap) = (vec![0u32; steps.len()], vec![f64::NAN; steps.len()]);
+        let (mut overlaps, mut deepest_gap) =
+            (vec![0u32; steps.len()], vec![f64::NAN; steps.len()]);
         let mut capped = vec![0u32; steps.len()];
         if let Some(c) = colloid {
             let pos = by_part(run.frame_parts()?, |part| {
@@ -452,7 +473,11 @@ impl Series {
         }
         let n = idx.len() as f64;
         let pairs = idx.iter().map(|&i| self.overlaps[i] as f64).sum::<f64>() / n;
-        let gaps: Vec<f64> = idx.iter().map(|&i| self.deepest_gap[i]).filter(|g| g.is_finite()).collect();
+        let gaps: Vec<f64> = idx
+            .iter()
+            .map(|&i| self.deepest_gap[i])
+            .filter(|g| g.is_finite())
+            .collect();
         Some(Overlaps {
             frames: idx.len(),
             pairs_per_frame: pairs,
@@ -482,7 +507,11 @@ fn wall_stress_series(run: &Run) -> Result<(Vec<f64>, Vec<f64>)> {
         return Ok((Vec::new(), Vec::new()));
     }
     let df = lf
-        .select(std::iter::once(col("time")).chain(names.iter().map(|n| col(*n))).collect::<Vec<_>>())
+        .select(
+            std::iter::once(col("time"))
+                .chain(names.iter().map(|n| col(*n)))
+                .collect::<Vec<_>>(),
+        )
         .sort(["time"], SortMultipleOptions::default())
         .stream()
         .map_err(polars_error(&dataset))?;
@@ -518,7 +547,11 @@ impl Steady {
         let first = *series.time.first().unwrap_or(&f64::NAN);
         let (plug, untested) = match steady_start(&series.time, &series.plug, spec) {
             Ok(v) => (Some(v), None),
-            Err(AnalysisError::TooFewPoints { what, points, needed }) => (
+            Err(AnalysisError::TooFewPoints {
+                what,
+                points,
+                needed,
+            }) => (
                 None,
                 Some(format!("{what}: {points} frames, at least {needed} needed")),
             ),
@@ -532,7 +565,9 @@ impl Steady {
             ..spec.clone()
         };
         let wall_stress = match (&plug, series.wall_time.len() >= 2 * spec.blocks) {
-            (Some(_), true) => steady_start(&series.wall_time, &series.wall_stress, &wall_spec).ok(),
+            (Some(_), true) => {
+                steady_start(&series.wall_time, &series.wall_stress, &wall_spec).ok()
+            }
             _ => None,
         };
         let fallback = match &untested {
@@ -542,10 +577,12 @@ impl Steady {
         let steady = plug.as_ref().is_some_and(|p| p.start.is_some())
             && wall_stress.as_ref().is_none_or(|w| w.start.is_some());
         let start = match (&plug, steady) {
-            (Some(p), true) => p
-                .start
-                .unwrap_or(fallback)
-                .max(wall_stress.as_ref().and_then(|w| w.start).unwrap_or(f64::NEG_INFINITY)),
+            (Some(p), true) => p.start.unwrap_or(fallback).max(
+                wall_stress
+                    .as_ref()
+                    .and_then(|w| w.start)
+                    .unwrap_or(f64::NEG_INFINITY),
+            ),
             _ => fallback,
         };
         // Snap to the first frame at or after the start.
@@ -562,7 +599,10 @@ impl Steady {
         let overlaps = series.overlaps_in(run, start, end);
         Ok((
             Self {
-                run: run.dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+                run: run
+                    .dir
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
                 spec: spec.clone(),
                 steady,
                 start,
@@ -610,17 +650,23 @@ mod tests {
             .collect();
         let verdict = steady_start(&t, &v, &SteadySpec::default()).unwrap();
         let start = verdict.start.expect("steady at the end");
-        assert!(start >= 200.0 && start <= 600.0, "start {start}");
+        assert!((200.0..=600.0).contains(&start), "start {start}");
     }
 
     #[test]
     fn a_drifting_series_is_not_steady() {
         let t: Vec<f64> = (0..400).map(|i| i as f64).collect();
-        let v: Vec<f64> = (0..400).map(|i| 1.0 + 0.01 * i as f64 + 0.1 * noise(i)).collect();
+        let v: Vec<f64> = (0..400)
+            .map(|i| 1.0 + 0.01 * i as f64 + 0.1 * noise(i))
+            .collect();
         let verdict = steady_start(&t, &v, &SteadySpec::default()).unwrap();
         assert_eq!(verdict.start, None);
         assert!(!verdict.window.passes);
-        assert!((verdict.window.slope - 0.01).abs() < 0.002, "{}", verdict.window.slope);
+        assert!(
+            (verdict.window.slope - 0.01).abs() < 0.002,
+            "{}",
+            verdict.window.slope
+        );
     }
 
     #[test]

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use plugflow_analysis::bins::Profile;
 use plugflow_analysis::channel::{Channel, ChannelSpec};
 use plugflow_analysis::{AnalysisError, BinSpec, KineticFrame, Run, fit};
+use plugflow_schema::Manifest;
+use plugflow_schema::manifest::{BodyForceFacts, RunFacts, SpeciesRecord, WallFacts};
 use polars::prelude::*;
 
 const LX: f64 = 6.0;
@@ -39,33 +41,58 @@ fn tau_xy(y: f64) -> f64 {
 /// `colloids` (y positions) of one colloid species.
 fn write_run(dir: &Path, field: &Field, frames: usize, colloids: &[f64]) -> PathBuf {
     let _ = std::fs::remove_dir_all(dir);
-    std::fs::create_dir_all(dir.join("particles.parquet")).unwrap();
-    std::fs::write(
-        dir.join("scene.toml"),
-        format!(
-            "title = \"synthetic\"\n[box]\nlengths = [{LX}, {LY}, {LX}]\n[run]\ndt = {DT}\nsteps = {}\n\
-             [output]\nequilibration_fraction = 0.0\n\
-             [walls]\nspecies = \"wall\"\ntopology = \"planar\"\nthickness = {WALL}\n\
-             [body_force]\nkind = \"constant\"\nforce = [{FORCE}, 0.0, 0.0]\nspecies = [\"fluid\"]\n",
-            500 * (frames - 1).max(1)
-        ),
-    )
-    .unwrap();
+    std::fs::create_dir_all(dir.join("particles.parquet")).expect("dir");
+    let steps = 500 * (frames as u64 - 1).max(1);
+    let scene = format!(
+        "title = \"synthetic\"\n[box]\nlengths = [{LX}, {LY}, {LX}]\n[run]\ndt = {DT}\nsteps = {steps}\n\
+         [output]\nequilibration_fraction = 0.0\n\
+         [walls]\nspecies = \"wall\"\ntopology = \"planar\"\nthickness = {WALL}\n\
+         [body_force]\nkind = \"constant\"\nforce = [{FORCE}, 0.0, 0.0]\nspecies = [\"fluid\"]\n"
+    );
+    std::fs::write(dir.join("scene.toml"), &scene).expect("scene");
     let layers = ((LY - 2.0 * WALL) / DY).round() as usize;
     let fluid = layers * PER_LAYER;
-    std::fs::write(
-        dir.join("manifest.json"),
-        serde_json::json!({
-            "species": [
-                {"name": "fluid", "mass": 1.0, "radius": 0.0, "particles": fluid, "frozen": false},
-                {"name": "colloid", "mass": COLLOID_MASS, "radius": RADIUS, "particles": colloids.len(), "frozen": false},
-                {"name": "wall", "mass": 1.0, "radius": 0.0, "particles": 100, "frozen": true},
-            ],
-            "free_volume": LX * LX * (LY - 2.0 * WALL),
-        })
-        .to_string(),
-    )
-    .unwrap();
+    // The manifest as the simulator would write it for this scene (the contract of plugflow-schema).
+    let species =
+        |name: &str, mass: f64, radius: f64, particles: usize, frozen: bool| SpeciesRecord {
+            name: name.into(),
+            mass,
+            radius,
+            particles,
+            frozen,
+        };
+    let mut manifest = Manifest::new(&scene, "synthetic", 0);
+    manifest.species = vec![
+        species("fluid", 1.0, 0.0, fluid, false),
+        species("colloid", COLLOID_MASS, RADIUS, colloids.len(), false),
+        species("wall", 1.0, 0.0, 100, true),
+    ];
+    manifest.free_volume = Some(LX * LX * (LY - 2.0 * WALL));
+    manifest.run = Some(RunFacts {
+        title: "synthetic".into(),
+        lengths: [LX, LY, LX],
+        dt: DT,
+        steps,
+        equilibration_fraction: 0.0,
+        frame_interval: 500,
+        walls: Some(WallFacts {
+            topology: "planar".into(),
+            species: "wall".into(),
+            thickness: WALL,
+            amplitude: 0.0,
+            wavelength: None,
+        }),
+        body_force: Some(BodyForceFacts {
+            force: [FORCE, 0.0, 0.0],
+            species: vec![0],
+            per_mass: false,
+        }),
+        pairs: Vec::new(),
+        wall_reach: 0.0,
+    });
+    manifest
+        .write(&dir.join("manifest.json"))
+        .expect("manifest");
     let side = (PER_LAYER as f64).sqrt() as usize;
     let mut cols: std::collections::BTreeMap<&str, Vec<f32>> = Default::default();
     let (mut step, mut time, mut id, mut species) = (vec![], vec![], vec![], vec![]);
@@ -123,7 +150,7 @@ fn write_run(dir: &Path, field: &Field, frames: usize, colloids: &[f64]) -> Path
             let sxx = if fluid_row { -2.0 * CELL } else { -5.0 };
             for (name, v) in [
                 ("s_xx", sxx),
-                ("s_yy", -1.0 * CELL),
+                ("s_yy", -CELL),
                 ("s_zz", 0.0),
                 ("s_xy", sxy),
                 ("s_xz", sxz),
@@ -151,11 +178,12 @@ fn write_run(dir: &Path, field: &Field, frames: usize, colloids: &[f64]) -> Path
         Column::new("species".into(), species),
     ];
     for name in names {
-        columns.push(Column::new(name.into(), cols.remove(name).unwrap()));
+        columns.push(Column::new(name.into(), cols.remove(name).expect("column")));
     }
-    let mut df = DataFrame::new_infer_height(columns).unwrap();
-    let file = std::fs::File::create(dir.join("particles.parquet/part-00000.parquet")).unwrap();
-    ParquetWriter::new(file).finish(&mut df).unwrap();
+    let mut df = DataFrame::new_infer_height(columns).expect("frame");
+    let file =
+        std::fs::File::create(dir.join("particles.parquet/part-00000.parquet")).expect("part");
+    ParquetWriter::new(file).finish(&mut df).expect("parquet");
     dir.to_path_buf()
 }
 
@@ -435,10 +463,17 @@ fn the_other_yield_criteria_find_their_own_edges() {
         },
     )
     .unwrap();
-    let layer = c.layer.clone().unwrap_or_else(|| panic!("a layer by shear rate: {:?}", c.no_plug));
+    let layer = c
+        .layer
+        .clone()
+        .unwrap_or_else(|| panic!("a layer by shear rate: {:?}", c.no_plug));
     let want = D0 + 0.9 * B;
     for edge in [&layer.lower, &layer.upper] {
-        assert!((edge.thickness - want).abs() < 0.5, "b = {}, want {want}", edge.thickness);
+        assert!(
+            (edge.thickness - want).abs() < 0.5,
+            "b = {}, want {want}",
+            edge.thickness
+        );
     }
     // Stress: in the layer τ_xy = τ_edge + (F n B / γ̇_wall)·γ̇, a Bingham law (n = 1) whose yield stress is τ_xy
     // at the end of the layer, d = D0 + B.
@@ -453,16 +488,30 @@ fn the_other_yield_criteria_find_their_own_edges() {
     .unwrap();
     let layer = c.layer.expect("a layer by stress");
     let want = D0 + B;
-    let hb = layer.herschel_bulkley[0].as_ref().expect("a Herschel–Bulkley fit");
+    let hb = layer.herschel_bulkley[0]
+        .as_ref()
+        .expect("a Herschel–Bulkley fit");
     assert!((hb.n - 1.0).abs() < 0.15, "n = {}", hb.n);
-    assert!((hb.tau_y - tau_xy(WALL + want)).abs() < 0.05 * tau_xy(WALL), "τ_y = {}", hb.tau_y);
+    assert!(
+        (hb.tau_y - tau_xy(WALL + want)).abs() < 0.05 * tau_xy(WALL),
+        "τ_y = {}",
+        hb.tau_y
+    );
     for edge in [&layer.lower, &layer.upper] {
-        assert!((edge.thickness - want).abs() < 0.5, "b = {}, want {want}", edge.thickness);
+        assert!(
+            (edge.thickness - want).abs() < 0.5,
+            "b = {}, want {want}",
+            edge.thickness
+        );
     }
     // The velocity criterion's edge carries an error: zero here, where the frames repeat one field exactly.
     let (c, _) = Channel::analyze(&run, &bins, &ChannelSpec::default()).unwrap();
     let layer = c.layer.expect("a layer");
-    assert!(layer.thickness_err.is_nan() || layer.thickness_err < 1e-6, "{}", layer.thickness_err);
+    assert!(
+        layer.thickness_err.is_nan() || layer.thickness_err < 1e-6,
+        "{}",
+        layer.thickness_err
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

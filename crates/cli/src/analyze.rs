@@ -161,7 +161,6 @@ fn report(c: &Channel) {
     );
 }
 
-
 /// Makes every polars computation of this process run on one thread, before polars starts its pools (its own,
 /// and rayon's global pool, which parts of it use). Its parallel reductions sum in an order that depends on the
 /// number of threads and on their timing (the same analysis gave tables differing in the 15th digit under
@@ -195,10 +194,26 @@ pub fn run(stage: Stage) -> Result<()> {
                 out.join("bins.parquet").display()
             );
         }
-        Stage::Fluid { run, bin, r_max, from, blocks, out } => {
+        Stage::Fluid {
+            run,
+            bin,
+            r_max,
+            from,
+            blocks,
+            out,
+        } => {
             let start = Instant::now();
             let out = out.unwrap_or_else(|| run.join("analysis"));
-            let f = stage::fluid(&Run::open(&run)?, &FluidSpec { bin, r_max, from, blocks }, &out)?;
+            let f = stage::fluid(
+                &Run::open(&run)?,
+                &FluidSpec {
+                    bin,
+                    r_max,
+                    from,
+                    blocks,
+                },
+                &out,
+            )?;
             eprintln!(
                 "{} ({} frames, τ ∈ [{}, {}], {:.2} s): kT_conf = {:.4} ± {:.4}, D = {:.4} ± {:.4}; wrote {}",
                 run.display(),
@@ -217,20 +232,47 @@ pub fn run(stage: Stage) -> Result<()> {
             let start = Instant::now();
             let out = out.unwrap_or_else(|| run.join("analysis"));
             let s = stage::steady(&Run::open(&run)?, &steady.spec(), &out)?;
-            eprintln!("{} ({:.2} s):", run.display(), start.elapsed().as_secs_f64());
+            eprintln!(
+                "{} ({:.2} s):",
+                run.display(),
+                start.elapsed().as_secs_f64()
+            );
             report_steady(&s);
             eprintln!("wrote {}", out.join("steady.json").display());
         }
-        Stage::Channel { run, bins, channel, steady, out } => {
+        Stage::Channel {
+            run,
+            bins,
+            channel,
+            steady,
+            out,
+        } => {
             let start = Instant::now();
             let out = out.unwrap_or_else(|| run.join("analysis"));
             let steady_spec = (steady.window == Window::Steady).then(|| steady.spec());
-            let c = stage::channel(&Run::open(&run)?, &bins.spec(), &channel.spec(), steady_spec.as_ref(), &out)?;
-            eprintln!("{} ({} frames, {:.2} s):", run.display(), c.frames, start.elapsed().as_secs_f64());
+            let c = stage::channel(
+                &Run::open(&run)?,
+                &bins.spec(),
+                &channel.spec(),
+                steady_spec.as_ref(),
+                &out,
+            )?;
+            eprintln!(
+                "{} ({} frames, {:.2} s):",
+                run.display(),
+                c.frames,
+                start.elapsed().as_secs_f64()
+            );
             report(&c);
             eprintln!("wrote {}", out.join("channel.json").display());
         }
-        Stage::Sweep { runs, bins, channel, steady, out } => {
+        Stage::Sweep {
+            runs,
+            bins,
+            channel,
+            steady,
+            out,
+        } => {
             let steady_spec = (steady.window == Window::Steady).then(|| steady.spec());
             let start = Instant::now();
             let n = runs.len();
@@ -249,8 +291,17 @@ pub fn run(stage: Stage) -> Result<()> {
                 },
             )?;
             for g in &sweep.groups {
-                let fits = [&g.power_law.error(), &g.plug_stress.error(), &g.wall_law.error(), &g.wall_line.error()];
-                for error in fits.into_iter().chain([&g.yield_surface.tau_xx.error()]).flatten() {
+                let fits = [
+                    &g.power_law.error(),
+                    &g.plug_stress.error(),
+                    &g.wall_law.error(),
+                    &g.wall_line.error(),
+                ];
+                for error in fits
+                    .into_iter()
+                    .chain([&g.yield_surface.tau_xx.error()])
+                    .flatten()
+                {
                     eprintln!("warning: no fit: {error}");
                 }
             }

@@ -232,7 +232,10 @@ impl SceneArgs {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    if matches!(cli.command, Command::Analyze { .. } | Command::Report { .. }) {
+    if matches!(
+        cli.command,
+        Command::Analyze { .. } | Command::Report { .. }
+    ) {
         analyze::deterministic_polars();
     }
     match run(cli) {
@@ -275,10 +278,17 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Analyze { stage } => analyze::run(stage),
         Command::Pipeline {
-            action: PipelineAction::Plan { file, name, data, reports },
+            action:
+                PipelineAction::Plan {
+                    file,
+                    name,
+                    data,
+                    reports,
+                },
         } => {
             let name = name.unwrap_or_else(|| {
-                file.file_stem().map_or("pipeline".into(), |s| s.to_string_lossy().into_owned())
+                file.file_stem()
+                    .map_or("pipeline".into(), |s| s.to_string_lossy().into_owned())
             });
             let data = data.unwrap_or_else(|| Path::new("data/pipelines").join(&name));
             let reports = reports.unwrap_or_else(|| Path::new("reports").join(&name));
@@ -294,10 +304,25 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Pipeline {
             action:
-                PipelineAction::Submit { plan, runs, partition, account, time_limit, warning, make, dry_run },
+                PipelineAction::Submit {
+                    plan,
+                    runs,
+                    partition,
+                    account,
+                    time_limit,
+                    warning,
+                    make,
+                    dry_run,
+                },
         } => {
             let plan = Plan::load(&plan)?;
-            let options = slurm::SubmitOptions { partition, account, time_limit, warning, dry_run };
+            let options = slurm::SubmitOptions {
+                partition,
+                account,
+                time_limit,
+                warning,
+                dry_run,
+            };
             slurm::submit(&plan, &runs, &options, &make)
         }
         Command::Pipeline {
@@ -315,7 +340,11 @@ fn run(cli: Cli) -> Result<()> {
             let plan = Plan::load(&plan)?;
             let chart = figures::draw(&plan, &id).with_context(|| format!("drawing {id}"))?;
             let written = plugflow_report::save(&chart, &plan.reports.join(&id))?;
-            eprintln!("wrote {} and {}", written[0].display(), written[1].display());
+            eprintln!(
+                "wrote {} and {}",
+                written[0].display(),
+                written[1].display()
+            );
             Ok(())
         }
         Command::Report {
@@ -323,13 +352,15 @@ fn run(cli: Cli) -> Result<()> {
         } => page::write(&Plan::load(&plan)?),
         Command::Report {
             action: ReportAction::All { plan },
-        } => {
-            page::write_all(&Plan::load(&plan)?)
-        }
+        } => page::write_all(&Plan::load(&plan)?),
         Command::DrawProfile { dir, out } => {
             let figure = draw::profile_figure(&dir)?;
             let written = plugflow_report::save(&figure, &out)?;
-            eprintln!("wrote {} and {}", written[0].display(), written[1].display());
+            eprintln!(
+                "wrote {} and {}",
+                written[0].display(),
+                written[1].display()
+            );
             Ok(())
         }
         Command::Simulate {
@@ -341,14 +372,26 @@ fn run(cli: Cli) -> Result<()> {
             force,
         } => {
             let scene = scene.load()?;
-            plugflow_run::advance(&scene, &out, threads, quiet, false, initial.as_deref(), force)
+            plugflow_run::advance(
+                &scene,
+                &out,
+                threads,
+                quiet,
+                false,
+                initial.as_deref(),
+                force,
+            )
         }
         Command::Verify { dir } => plugflow_run::verify::run(&dir),
         Command::Migrate { dirs } => {
             for dir in &dirs {
                 match plugflow_run::migrate::migrate(dir)? {
-                    plugflow_run::migrate::Migrated::Added => eprintln!("{}: manifest brought up to date", dir.display()),
-                    plugflow_run::migrate::Migrated::Current => eprintln!("{}: already current", dir.display()),
+                    plugflow_run::migrate::Migrated::Added => {
+                        eprintln!("{}: manifest brought up to date", dir.display())
+                    }
+                    plugflow_run::migrate::Migrated::Current => {
+                        eprintln!("{}: already current", dir.display())
+                    }
                 }
             }
             Ok(())
@@ -368,4 +411,3 @@ fn run(cli: Cli) -> Result<()> {
         }
     }
 }
-

@@ -8,31 +8,74 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn plugflow(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_plugflow")).args(args).output().expect("run plugflow");
-    assert!(out.status.success(), "plugflow {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_plugflow"))
+        .args(args)
+        .output()
+        .expect("run plugflow");
+    assert!(
+        out.status.success(),
+        "plugflow {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// Records the fluid with `integrator` (a TOML inline table) at `dt` for `time` τ and analyses it.
-fn recorded(root: &Path, name: &str, integrator: &str, dt: f64, time: f64) -> (serde_json::Value, serde_json::Value) {
-    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/../../pipelines/scenes/fluid.toml");
+fn recorded(
+    root: &Path,
+    name: &str,
+    integrator: &str,
+    dt: f64,
+    time: f64,
+) -> (serde_json::Value, serde_json::Value) {
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../pipelines/scenes/fluid.toml"
+    );
     let run: PathBuf = root.join(name);
     let steps = (time / dt).round() as u64;
     let frame = (1.0 / dt).round() as u64;
-    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let s = |p: &Path| p.to_str().expect("path").to_string();
     plugflow(&[
-        "simulate", scene, "--out", &s(&run), "--quiet", "--threads", "2",
-        "--set", "box.lengths=[10.0, 10.0, 10.0]",
-        "--set", &format!("integrator={integrator}"),
-        "--set", &format!("run.dt={dt}"),
-        "--set", &format!("run.steps={steps}"),
-        "--set", &format!("output.frame_interval={frame}"),
-        "--set", &format!("output.thermo_interval={frame}"),
-        "--set", "output.sample_interval=1",
-        "--set", &format!("output.checkpoint_interval={steps}"),
+        "simulate",
+        scene,
+        "--out",
+        &s(&run),
+        "--quiet",
+        "--threads",
+        "2",
+        "--set",
+        "box.lengths=[10.0, 10.0, 10.0]",
+        "--set",
+        &format!("integrator={integrator}"),
+        "--set",
+        &format!("run.dt={dt}"),
+        "--set",
+        &format!("run.steps={steps}"),
+        "--set",
+        &format!("output.frame_interval={frame}"),
+        "--set",
+        &format!("output.thermo_interval={frame}"),
+        "--set",
+        "output.sample_interval=1",
+        "--set",
+        &format!("output.checkpoint_interval={steps}"),
     ]);
-    plugflow(&["analyze", "fluid", &s(&run), "--bin", "0.05", "--out", &s(&run.join("analysis"))]);
-    let read = |p: PathBuf| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
-    (read(run.join("summary.json")), read(run.join("analysis/fluid.json")))
+    plugflow(&[
+        "analyze",
+        "fluid",
+        &s(&run),
+        "--bin",
+        "0.05",
+        "--out",
+        &s(&run.join("analysis")),
+    ]);
+    let read = |p: PathBuf| {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("file")).expect("json")
+    };
+    (
+        read(run.join("summary.json")),
+        read(run.join("analysis/fluid.json")),
+    )
 }
 
 /// Quantity: the configurational temperature ⟨|∇U|²⟩/⟨∇²U⟩ of the recorded positions, and g(r) at large r.
@@ -46,13 +89,25 @@ fn recorded(root: &Path, name: &str, integrator: &str, dt: f64, time: f64) -> (s
 fn the_configurational_temperature_of_an_equilibrium_fluid_is_the_thermostat_s() {
     let root = std::env::temp_dir().join(format!("plugflow-fluid-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let (summary, fluid) = recorded(&root, "gw", r#"{ kind = "groot-warren", lambda = 0.65 }"#, 0.005, 150.0);
+    let (summary, fluid) = recorded(
+        &root,
+        "gw",
+        r#"{ kind = "groot-warren", lambda = 0.65 }"#,
+        0.005,
+        150.0,
+    );
     let kt = summary["temperature_mean"].as_f64().unwrap();
     let conf = fluid["kt_configurational"]["mean"].as_f64().unwrap();
     let conf_err = fluid["kt_configurational"]["err"].as_f64().unwrap();
-    eprintln!("Δt = 0.005, λ = 0.65: kT = {kt:.4}, kT_conf = {conf:.4} ± {conf_err:.4}, D = {}", fluid["diffusion"]["mean"]);
+    eprintln!(
+        "Δt = 0.005, λ = 0.65: kT = {kt:.4}, kT_conf = {conf:.4} ± {conf_err:.4}, D = {}",
+        fluid["diffusion"]["mean"]
+    );
     assert!((kt - 1.0).abs() < 0.005, "kinetic kT = {kt}");
-    assert!(conf_err < 0.004, "kT_conf error {conf_err}: the run is too short for the test");
+    assert!(
+        conf_err < 0.004,
+        "kT_conf error {conf_err}: the run is too short for the test"
+    );
     assert!((conf - 1.0).abs() < 0.01, "kT_conf = {conf} ± {conf_err}");
     for b in fluid["rdf"].as_array().unwrap() {
         let (r, g) = (b["r"].as_f64().unwrap(), b["g"].as_f64().unwrap());

@@ -13,7 +13,6 @@
 mod common;
 use common::{Rng, repo};
 
-
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -21,12 +20,18 @@ use std::time::{Duration, Instant};
 use plugflow_record::manifest::Manifest;
 use plugflow_record::reader;
 
-
-
 fn files(dir: &Path) -> Vec<Vec<u8>> {
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir).expect("corpus").flatten().map(|e| e.path()).collect();
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("corpus")
+        .flatten()
+        .map(|e| e.path())
+        .collect();
     paths.sort();
-    paths.iter().filter(|p| p.is_file()).map(|p| std::fs::read(p).expect("corpus file")).collect()
+    paths
+        .iter()
+        .filter(|p| p.is_file())
+        .map(|p| std::fs::read(p).expect("corpus file"))
+        .collect()
 }
 
 const INTERESTING: [u8; 8] = [0, 1, 0x7f, 0x80, 0xff, 0xfe, b'9', b'-'];
@@ -85,7 +90,20 @@ fn mutate(input: &[u8], corpus: &[Vec<u8>], rng: &mut Rng) -> Vec<u8> {
     b
 }
 
-const NUMBERS: [&str; 12] = ["0", "-1", "1e308", "-1e308", "nan", "inf", "-0.0", "1e-9", "99999999999", "0.5", "3", "-7e5"];
+const NUMBERS: [&str; 12] = [
+    "0",
+    "-1",
+    "1e308",
+    "-1e308",
+    "nan",
+    "inf",
+    "-0.0",
+    "1e-9",
+    "99999999999",
+    "0.5",
+    "3",
+    "-7e5",
+];
 
 /// Token-level mutations of a TOML text (then sometimes a byte-level one).
 fn mutate_toml(text: &str, corpus: &[Vec<u8>], rng: &mut Rng) -> String {
@@ -99,7 +117,9 @@ fn mutate_toml(text: &str, corpus: &[Vec<u8>], rng: &mut Rng) -> String {
                     // Replace the first number of the line.
                     if let Some(start) = line.find(|c: char| c.is_ascii_digit()) {
                         let end = line[start..]
-                            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '.' || c == '-' || c == '+'))
+                            .find(|c: char| {
+                                !(c.is_ascii_alphanumeric() || c == '.' || c == '-' || c == '+')
+                            })
                             .map_or(line.len(), |e| start + e);
                         line.replace_range(start..end, NUMBERS[rng.below(NUMBERS.len())]);
                     }
@@ -128,7 +148,13 @@ fn mutate_toml(text: &str, corpus: &[Vec<u8>], rng: &mut Rng) -> String {
 }
 
 /// Runs `target` on mutations of `corpus` for `budget`; returns the executions, or the first panic's input.
-fn fuzz(name: &str, corpus: &[Vec<u8>], budget: Duration, rng: &mut Rng, target: &dyn Fn(&[u8], &mut Rng)) -> usize {
+fn fuzz(
+    name: &str,
+    corpus: &[Vec<u8>],
+    budget: Duration,
+    rng: &mut Rng,
+    target: &dyn Fn(&[u8], &mut Rng),
+) -> usize {
     assert!(!corpus.is_empty(), "{name}: empty corpus");
     if std::env::var("PLUGFLOW_FUZZ_TARGET").is_ok_and(|t| t != name) {
         return 0;
@@ -150,7 +176,10 @@ fn fuzz(name: &str, corpus: &[Vec<u8>], budget: Duration, rng: &mut Rng, target:
             let _ = std::fs::create_dir_all(&dir);
             let path = dir.join(format!("{name}-{runs}"));
             let _ = std::fs::write(&path, &input);
-            panic!("fuzz target {name} panicked after {runs} runs; the input is in {}", path.display());
+            panic!(
+                "fuzz target {name} panicked after {runs} runs; the input is in {}",
+                path.display()
+            );
         }
         runs += 1;
     }
@@ -159,11 +188,20 @@ fn fuzz(name: &str, corpus: &[Vec<u8>], budget: Duration, rng: &mut Rng, target:
 
 #[test]
 fn the_scene_parser_and_the_readers_never_panic_on_mutated_input() {
-    let seconds: f64 = std::env::var("PLUGFLOW_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(3.0);
+    let seconds: f64 = std::env::var("PLUGFLOW_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3.0);
     let budget = Duration::from_secs_f64(seconds);
-    let seed: u64 = std::env::var("PLUGFLOW_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or_else(|| {
-        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(1, |d| d.as_nanos() as u64)
-    }) | 1;
+    let seed: u64 = std::env::var("PLUGFLOW_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        })
+        | 1;
     let mut rng = Rng(seed);
     let corpus = repo().join("tests/fuzz/corpus");
     let scratch = std::env::temp_dir().join(format!("plugflow-fuzz-{}", std::process::id()));
@@ -233,7 +271,9 @@ fn the_scene_parser_and_the_readers_never_panic_on_mutated_input() {
     );
     let chosen = std::env::var("PLUGFLOW_FUZZ_TARGET").ok();
     assert!(
-        report.iter().all(|(name, n)| *n > 10 || chosen.as_deref().is_some_and(|c| c != *name)),
+        report
+            .iter()
+            .all(|(name, n)| *n > 10 || chosen.as_deref().is_some_and(|c| c != *name)),
         "a target barely ran: {report:?}"
     );
 }

@@ -128,20 +128,47 @@ fn a_run_extended_with_resume_equals_one_run_of_the_full_length() {
 /// so far, so the resumed run records the frames of the uninterrupted one bit for bit.
 #[test]
 fn averaged_stress_is_the_mean_of_the_samples_and_survives_a_resume() {
-    let (instant, averaged, resumed) = (scratch("instant"), scratch("averaged"), scratch("avg-resumed"));
-    let every = ["--set", "output.frame_interval=50", "--set", "output.checkpoint_interval=500"];
-    let four = ["--set", "output.frame_interval=200", "--set", "output.stress_samples=4", "--set", "output.checkpoint_interval=500"];
+    let (instant, averaged, resumed) = (
+        scratch("instant"),
+        scratch("averaged"),
+        scratch("avg-resumed"),
+    );
+    let every = [
+        "--set",
+        "output.frame_interval=50",
+        "--set",
+        "output.checkpoint_interval=500",
+    ];
+    let four = [
+        "--set",
+        "output.frame_interval=200",
+        "--set",
+        "output.stress_samples=4",
+        "--set",
+        "output.checkpoint_interval=500",
+    ];
     simulate_with(&instant, 1000, &every);
     simulate_with(&averaged, 1000, &four);
     simulate_with(&resumed, 500, &four);
-    plugflow(&["resume", resumed.to_str().expect("path"), "--steps", "1000", "--quiet"]);
+    plugflow(&[
+        "resume",
+        resumed.to_str().expect("path"),
+        "--steps",
+        "1000",
+        "--quiet",
+    ]);
     let (a, r) = (frames(&averaged), frames(&resumed));
     assert_eq!(a.len(), 5, "one frame every 200 of 1000 steps");
-    assert_eq!(a, r, "the resumed run's averaged frames differ (checkpoint at step 500, mid-frame)");
+    assert_eq!(
+        a, r,
+        "the resumed run's averaged frames differ (checkpoint at step 500, mid-frame)"
+    );
     let i = frames(&instant);
     assert_eq!(i.len(), 20);
     let column = |b: &plugflow_record::RecordBatch, name: &str| -> Vec<f64> {
-        let c = b.column_by_name(name).unwrap_or_else(|| panic!("no column {name}"));
+        let c = b
+            .column_by_name(name)
+            .unwrap_or_else(|| panic!("no column {name}"));
         let c = c
             .as_any()
             .downcast_ref::<plugflow_record::Float32Array>()
@@ -159,8 +186,15 @@ fn averaged_stress_is_the_mean_of_the_samples_and_survives_a_resume() {
                 }
             }
             let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let worst = got.iter().zip(&want).map(|(g, w)| (g - w).abs()).fold(0.0, f64::max);
-            assert!(worst <= 1e-5 * scale, "{name}, frame {k}: averaged stress off by {worst:e} (scale {scale:e})");
+            let worst = got
+                .iter()
+                .zip(&want)
+                .map(|(g, w)| (g - w).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= 1e-5 * scale,
+                "{name}, frame {k}: averaged stress off by {worst:e} (scale {scale:e})"
+            );
         }
     }
     for d in [instant, averaged, resumed] {

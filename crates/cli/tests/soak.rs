@@ -21,18 +21,31 @@ use plugflow_record::reader;
 const BIN: &str = env!("CARGO_BIN_EXE_plugflow");
 const STEPS: u64 = 12_000;
 
-
 fn simulate_args(out: &Path) -> Vec<String> {
-    let mut a: Vec<String> = vec!["simulate".into(), repo().join("pipelines/scenes/fluid.toml").display().to_string()];
-    for set in ["box.lengths=[8,8,8]", "output.frame_interval=100", "output.checkpoint_interval=500"] {
+    let mut a: Vec<String> = vec![
+        "simulate".into(),
+        repo()
+            .join("pipelines/scenes/fluid.toml")
+            .display()
+            .to_string(),
+    ];
+    for set in [
+        "box.lengths=[8,8,8]",
+        "output.frame_interval=100",
+        "output.checkpoint_interval=500",
+    ] {
         a.extend(["--set".into(), set.into()]);
     }
-    a.extend(["--steps".into(), STEPS.to_string(), "--quiet".into(), "--threads".into(), "1".into()]);
+    a.extend([
+        "--steps".into(),
+        STEPS.to_string(),
+        "--quiet".into(),
+        "--threads".into(),
+        "1".into(),
+    ]);
     a.extend(["--out".into(), out.display().to_string()]);
     a
 }
-
-
 
 fn closed_parts(dir: &Path, dataset: &str) -> Vec<PathBuf> {
     reader::parts(&dir.join(dataset)).unwrap_or_default()
@@ -47,8 +60,18 @@ fn summary_state(dir: &Path) -> String {
 fn frames(dir: &Path) -> Vec<plugflow_record::RecordBatch> {
     let parquet = reader::read_dataset(&dir.join("particles.parquet")).expect("particles.parquet");
     let mcap = reader::read_mcap(&dir.join("trajectory.mcap")).expect("trajectory.mcap");
-    let from_mcap: Vec<_> = mcap.frames().expect("frames").into_iter().map(|(_, b)| b).collect();
-    assert_eq!(parquet, from_mcap, "{}: Parquet and MCAP frames differ", dir.display());
+    let from_mcap: Vec<_> = mcap
+        .frames()
+        .expect("frames")
+        .into_iter()
+        .map(|(_, b)| b)
+        .collect();
+    assert_eq!(
+        parquet,
+        from_mcap,
+        "{}: Parquet and MCAP frames differ",
+        dir.display()
+    );
     parquet
 }
 
@@ -59,7 +82,10 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
     std::fs::create_dir_all(&base).expect("mkdir");
     let reference = base.join("reference");
     let started = Instant::now();
-    let status = Command::new(BIN).args(simulate_args(&reference)).status().expect("reference");
+    let status = Command::new(BIN)
+        .args(simulate_args(&reference))
+        .status()
+        .expect("reference");
     assert!(status.success());
     let uninterrupted = started.elapsed();
     let want_state = summary_state(&reference);
@@ -78,10 +104,20 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
             a.push("--force".into());
             a
         } else {
-            vec!["resume".into(), dir.display().to_string(), "--quiet".into(), "--threads".into(), "1".into()]
+            vec![
+                "resume".into(),
+                dir.display().to_string(),
+                "--quiet".into(),
+                "--threads".into(),
+                "1".into(),
+            ]
         };
         let before = (!fresh).then(|| contents(&dir));
-        let mut child = Command::new(BIN).args(&args).stderr(Stdio::piped()).spawn().expect("spawn");
+        let mut child = Command::new(BIN)
+            .args(&args)
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn");
         // A random moment between 0.05 and 0.65 s (the run takes about 6 s uninterrupted).
         let delay = Duration::from_millis(50 + rng.below(600) as u64);
         let deadline = Instant::now() + delay;
@@ -97,7 +133,9 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
             Some(s) => s,
             None => {
                 if rng.below(3) == 0 {
-                    let _ = Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+                    let _ = Command::new("kill")
+                        .args(["-TERM", &child.id().to_string()])
+                        .status();
                     count("SIGTERM sent");
                 } else {
                     let _ = child.kill();
@@ -111,7 +149,10 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
             use std::io::Read;
             let _ = e.read_to_string(&mut err);
         }
-        assert!(!err.contains("panicked"), "round {round}: plugflow panicked:\n{err}");
+        assert!(
+            !err.contains("panicked"),
+            "round {round}: plugflow panicked:\n{err}"
+        );
         if status.success() && dir.join("summary.json").exists() {
             count("finished");
             break;
@@ -119,12 +160,18 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
         if status.code() == Some(1) {
             // A refusal: clear, and nothing changed.
             assert!(
-                err.contains("damaged") || err.contains("corrupt") || err.contains("truncated")
+                err.contains("damaged")
+                    || err.contains("corrupt")
+                    || err.contains("truncated")
                     || err.contains("cannot read the checkpoint"),
                 "round {round}: unexpected failure:\n{err}"
             );
             if let Some(before) = before {
-                assert_eq!(contents(&dir), before, "round {round}: a refused resume changed the run:\n{err}");
+                assert_eq!(
+                    contents(&dir),
+                    before,
+                    "round {round}: a refused resume changed the run:\n{err}"
+                );
             }
             count("refused");
             // Repair as a user would: restore the damaged file; with no checkpoint at all, start again.
@@ -158,25 +205,48 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
                     damage(&dir, &name, &mut rng, Damage::Delete, &mut count);
                 }
             }
-            3 => damage(&dir, "trajectory.mcap", &mut rng, Damage::Truncate, &mut count),
+            3 => damage(
+                &dir,
+                "trajectory.mcap",
+                &mut rng,
+                Damage::Truncate,
+                &mut count,
+            ),
             4 => damage(&dir, "thermo.csv", &mut rng, Damage::Truncate, &mut count),
             _ => {}
         }
     }
-    assert!(counts.get("SIGKILL sent").copied().unwrap_or(0) >= 5, "too few kills to mean anything: {counts:?}");
-    assert_eq!(summary_state(&dir), want_state, "the soaked run's final state differs");
+    assert!(
+        counts.get("SIGKILL sent").copied().unwrap_or(0) >= 5,
+        "too few kills to mean anything: {counts:?}"
+    );
+    assert_eq!(
+        summary_state(&dir),
+        want_state,
+        "the soaked run's final state differs"
+    );
     assert_eq!(frames(&dir), want_frames, "the soaked run's frames differ");
     let thermo = std::fs::read_to_string(dir.join("thermo.csv")).expect("thermo");
     if thermo != want_thermo {
-        let first = thermo.lines().zip(want_thermo.lines()).position(|(a, b)| a != b);
+        let first = thermo
+            .lines()
+            .zip(want_thermo.lines())
+            .position(|(a, b)| a != b);
         panic!(
             "the soaked run's thermo series differs: {} lines against {}, first difference at line {first:?}",
             thermo.lines().count(),
             want_thermo.lines().count()
         );
     }
-    let verify = Command::new(BIN).args(["verify", dir.to_str().expect("p")]).output().expect("verify");
-    assert!(verify.status.success(), "{}", String::from_utf8_lossy(&verify.stdout));
+    let verify = Command::new(BIN)
+        .args(["verify", dir.to_str().expect("p")])
+        .output()
+        .expect("verify");
+    assert!(
+        verify.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verify.stdout)
+    );
     common::report(
         "soak",
         &format!(
@@ -199,9 +269,17 @@ enum Damage {
 const BACKUP: &str = "soak-backup";
 
 /// Damages `name` in `dir`, keeping its undamaged bytes beside the run (outside it).
-fn damage(dir: &Path, name: &str, rng: &mut Rng, how: Damage, count: &mut impl FnMut(&'static str)) {
+fn damage(
+    dir: &Path,
+    name: &str,
+    rng: &mut Rng,
+    how: Damage,
+    count: &mut impl FnMut(&'static str),
+) {
     let path = dir.join(name);
-    let Ok(bytes) = std::fs::read(&path) else { return };
+    let Ok(bytes) = std::fs::read(&path) else {
+        return;
+    };
     if bytes.is_empty() {
         return;
     }

@@ -170,7 +170,11 @@ impl Channel {
                 if side == Side::Upper {
                     point[1] = self.ly - point[1];
                 }
-                out.push(SurfacePoint { side, distance, point });
+                out.push(SurfacePoint {
+                    side,
+                    distance,
+                    point,
+                });
             }
         }
         out

@@ -123,7 +123,11 @@ impl ExtendedLists {
         let [x, y, z] = &p.pos;
         let pair_reach2 = |si: u16, sj: u16| {
             let r = self.range[si as usize * species + sj as usize];
-            if r > 0.0 { (r + self.skin).powi(2) } else { -1.0 }
+            if r > 0.0 {
+                (r + self.skin).powi(2)
+            } else {
+                -1.0
+            }
         };
         let dims = grid.dims().map(|d| d as isize);
         let stencil = self.stencil.map(|s| s as isize);
@@ -211,7 +215,9 @@ impl ExtendedLists {
         let longest = self.range.iter().copied().fold(0.0, f64::max) + self.skin;
         let n: [usize; 3] = std::array::from_fn(|a| ((l[a] / longest).floor() as usize).max(1));
         let cell_of = |k: usize| -> [usize; 3] {
-            std::array::from_fn(|a| (([x, y, z][a][k].rem_euclid(l[a]) / l[a] * n[a] as f64) as usize).min(n[a] - 1))
+            std::array::from_fn(|a| {
+                (([x, y, z][a][k].rem_euclid(l[a]) / l[a] * n[a] as f64) as usize).min(n[a] - 1)
+            })
         };
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
         let flat = |c: [usize; 3]| (c[0] * n[1] + c[1]) * n[2] + c[2];

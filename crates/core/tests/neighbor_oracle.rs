@@ -209,12 +209,17 @@ fn colloids_are_paired_by_their_own_lists_at_their_own_ranges() {
     let (cutoff, skin) = (1.0, 0.3);
     let range = vec![0.0, 2.25, 2.25, 3.5];
     let ext = ExtendedLists::new(&simbox, vec![0.0, 1.25], range, cutoff, skin).unwrap();
-    let mut list = NeighborList::new(&simbox, cutoff, skin).unwrap().with_extended(ext);
+    let mut list = NeighborList::new(&simbox, cutoff, skin)
+        .unwrap()
+        .with_extended(ext);
     list.build(&simbox, &mut p);
     let within = |reach: f64, wanted: fn(u16, u16) -> bool| -> BTreeSet<(u32, u32)> {
         let all = brute_force(&simbox, &p, reach);
         let species: std::collections::HashMap<u32, u16> =
-            p.id.iter().copied().zip(p.species.iter().copied()).collect();
+            p.id.iter()
+                .copied()
+                .zip(p.species.iter().copied())
+                .collect();
         all.into_iter()
             .filter(|(a, b)| wanted(species[a], species[b]))
             .collect()
@@ -247,7 +252,13 @@ fn colloids_are_paired_by_their_own_lists_at_their_own_ranges() {
 fn a_box_too_small_for_the_colloid_range_is_refused() {
     // 3.5 + 0.3 must stay below half of every length, so that a pair has one image only.
     let simbox = SimBox::new([7.0, 12.0, 12.0]).unwrap();
-    let err = ExtendedLists::new(&simbox, vec![0.0, 1.25], vec![0.0, 2.25, 2.25, 3.5], 1.0, 0.3)
-        .expect_err("too small");
+    let err = ExtendedLists::new(
+        &simbox,
+        vec![0.0, 1.25],
+        vec![0.0, 2.25, 2.25, 3.5],
+        1.0,
+        0.3,
+    )
+    .expect_err("too small");
     assert!(err.to_string().contains("along x"), "{err}");
 }

@@ -8,8 +8,8 @@
 use plugflow_core::{PairSlots, Particles};
 
 use crate::friction::PairFriction;
-use crate::{PairNoise, SlotForces};
 use crate::pair::{DoubleLayer, Lubrication};
+use crate::{PairNoise, SlotForces};
 
 /// What acts between two species of finite size.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,7 +34,9 @@ impl ContactEntry {
     pub fn evaluate(&self, r: f64, rhat_dot_v: f64, theta: f64) -> f64 {
         let h = r - self.offset;
         self.double_layer.map_or(0.0, |d| d.evaluate(h))
-            + self.lubrication.map_or(0.0, |l| l.evaluate(h, rhat_dot_v, theta))
+            + self
+                .lubrication
+                .map_or(0.0, |l| l.evaluate(h, rhat_dot_v, theta))
     }
 }
 
@@ -87,7 +89,10 @@ impl ContactTable {
     /// whose friction step applies the lubrication ([`ContactTable::friction`]).
     pub fn conservative(&self) -> Self {
         let mut t = self.clone();
-        t.entries.iter_mut().flatten().for_each(|e| e.lubrication = None);
+        t.entries
+            .iter_mut()
+            .flatten()
+            .for_each(|e| e.lubrication = None);
         t
     }
 
@@ -98,7 +103,10 @@ impl ContactTable {
         let e = self.entry(a, b)?;
         let lub = e.lubrication?;
         let zeta = lub.friction(r2.sqrt() - e.offset);
-        (zeta > 0.0).then_some(PairFriction { zeta, kt: 0.5 * lub.two_kt })
+        (zeta > 0.0).then_some(PairFriction {
+            zeta,
+            kt: 0.5 * lub.two_kt,
+        })
     }
 
     pub fn is_empty(&self) -> bool {

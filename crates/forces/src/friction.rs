@@ -125,42 +125,56 @@ impl FrictionSweep {
         let shifts = list.shift_table();
         let atoms = &self.atoms;
         let slots = list.pairs();
-        self.active.resize_with(slots.div_ceil(SLOT_CHUNK), Vec::new);
-        self.active.par_iter_mut().enumerate().for_each(|(c, active)| {
-            active.clear();
-            for k in c * SLOT_CHUNK..((c + 1) * SLOT_CHUNK).min(slots) {
-                let (i, j) = (rows[k] as usize, nbrs[k] as usize);
-                let (a, b) = (&atoms[i], &atoms[j]);
-                let s = shifts[codes[k] as usize];
-                let d = [a.x[0] - b.x[0] + s[0], a.x[1] - b.x[1] + s[1], a.x[2] - b.x[2] + s[2]];
-                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let Some(pair) = friction(a.species as usize, b.species as usize, r2) else {
-                    continue;
-                };
-                if !(r2 > 0.0 && pair.zeta > 0.0) {
-                    continue;
+        self.active
+            .resize_with(slots.div_ceil(SLOT_CHUNK), Vec::new);
+        self.active
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, active)| {
+                active.clear();
+                for k in c * SLOT_CHUNK..((c + 1) * SLOT_CHUNK).min(slots) {
+                    let (i, j) = (rows[k] as usize, nbrs[k] as usize);
+                    let (a, b) = (&atoms[i], &atoms[j]);
+                    let s = shifts[codes[k] as usize];
+                    let d = [
+                        a.x[0] - b.x[0] + s[0],
+                        a.x[1] - b.x[1] + s[1],
+                        a.x[2] - b.x[2] + s[2],
+                    ];
+                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    let Some(pair) = friction(a.species as usize, b.species as usize, r2) else {
+                        continue;
+                    };
+                    if !(r2 > 0.0 && pair.zeta > 0.0) {
+                        continue;
+                    }
+                    let r = r2.sqrt();
+                    let inv_r = 1.0 / r;
+                    let inv_mu = a.inv_mass + b.inv_mass;
+                    let decay = (-pair.zeta * inv_mu * dt).exp();
+                    let spread = (pair.kt * inv_mu * (1.0 - decay * decay)).max(0.0).sqrt();
+                    active.push(Active {
+                        slot: k as u32,
+                        i: i as u32,
+                        j: j as u32,
+                        e: [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r],
+                        r,
+                        gain: (decay - 1.0) / inv_mu,
+                        kick: spread * noise.draw(a.id, b.id) / inv_mu,
+                    });
                 }
-                let r = r2.sqrt();
-                let inv_r = 1.0 / r;
-                let inv_mu = a.inv_mass + b.inv_mass;
-                let decay = (-pair.zeta * inv_mu * dt).exp();
-                let spread = (pair.kt * inv_mu * (1.0 - decay * decay)).max(0.0).sqrt();
-                active.push(Active {
-                    slot: k as u32,
-                    i: i as u32,
-                    j: j as u32,
-                    e: [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r],
-                    r,
-                    gain: (decay - 1.0) / inv_mu,
-                    kick: spread * noise.draw(a.id, b.id) / inv_mu,
-                });
-            }
-        });
+            });
         self.apply(slots, dt, out, on_frozen);
     }
 
     /// The serial second pass over the active pairs of the first.
-    fn apply(&mut self, slots: usize, dt: f64, out: &mut SlotForces, on_frozen: &mut impl FnMut(usize, [f64; 3])) {
+    fn apply(
+        &mut self,
+        slots: usize,
+        dt: f64,
+        out: &mut SlotForces,
+        on_frozen: &mut impl FnMut(usize, [f64; 3]),
+    ) {
         out.resize(slots);
         let (force, virial) = out.parts_mut();
         let [fx, fy, fz] = force;
@@ -240,7 +254,10 @@ mod tests {
     #[test]
     fn a_free_pair_relaxes_exactly() {
         // Without noise u' = e^(−ζΔt/μ)·u, for any ζΔt, and the impulse conserves momentum.
-        let f = PairFriction { zeta: 30.0, kt: 0.0 };
+        let f = PairFriction {
+            zeta: 30.0,
+            kt: 0.0,
+        };
         let (u, inv_mu, dt) = (2.0, 1.0 / 0.5, 0.1);
         let dp = f.impulse(u, inv_mu, dt, 0.0);
         let u_new = u + dp * inv_mu;

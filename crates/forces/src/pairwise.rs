@@ -131,7 +131,6 @@ impl PairForces {
                 });
             });
     }
-
 }
 
 impl SlotForces {

@@ -18,7 +18,12 @@ fn tables(kt: f64) -> (PairTable, ContactTable) {
     let mut contacts = ContactTable::new(2);
     contacts.set_double_layer(1, 1, DoubleLayer::new(25.0, 5.0, 1.0), 2.0 * R);
     let mu = solvent_viscosity(3.0, 4.5);
-    contacts.set_lubrication(1, 1, Lubrication::with_fluctuations(mu, R, R, 0.1, 0.01, kt), 2.0 * R);
+    contacts.set_lubrication(
+        1,
+        1,
+        Lubrication::with_fluctuations(mu, R, R, 0.1, 0.01, kt),
+        2.0 * R,
+    );
     (pairs, contacts)
 }
 
@@ -28,7 +33,9 @@ fn colloid_forces(mut p: Particles, kt: f64) -> Vec<[f64; 3]> {
     let (pairs, contacts) = tables(kt);
     let ranges = vec![0.0, R + 1.0, R + 1.0, 2.0 * R + 1.0];
     let ext = ExtendedLists::new(&simbox, vec![0.0, R], ranges, 1.0, 0.3).expect("lists");
-    let mut list = NeighborList::new(&simbox, 1.0, 0.3).expect("list").with_extended(ext);
+    let mut list = NeighborList::new(&simbox, 1.0, 0.3)
+        .expect("list")
+        .with_extended(ext);
     list.build(&simbox, &mut p);
     let ext = list.extended().expect("extended lists");
     let vel = p.vel.clone();
@@ -36,9 +43,18 @@ fn colloid_forces(mut p: Particles, kt: f64) -> Vec<[f64; 3]> {
     let mut dpd = PairForces::new();
     dpd.compute(&pairs, ext.with_points(), &p, &vel, noise, 1.0 / DT.sqrt());
     let mut contact = SlotForces::default();
-    compute_contacts(&contacts, ext.between(), &p, &vel, noise, 1.0 / DT.sqrt(), &mut contact);
+    compute_contacts(
+        &contacts,
+        ext.between(),
+        &p,
+        &vel,
+        noise,
+        1.0 / DT.sqrt(),
+        &mut contact,
+    );
     let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; p.len()]);
-    dpd.result().gather(ext.with_points(), &mut force, Gather::Overwrite);
+    dpd.result()
+        .gather(ext.with_points(), &mut force, Gather::Overwrite);
     contact.gather(ext.between(), &mut force, Gather::Add);
     let mut by_id = vec![[0.0; 3]; p.len()];
     for i in 0..p.len() {
@@ -59,10 +75,19 @@ fn pair(a: u16, b: u16, r: f64, v: [f64; 2]) -> Particles {
 fn colloid_fluid_dpd_acts_from_the_colloid_surface() {
     // Conservative part only (kT = 0 silences the noise, zero velocities the friction): F = a·(1 − s) with
     // s = r − R, on the point along r̂ from the colloid, and exactly the opposite on the colloid.
-    for (r, expected) in [(1.75, 12.5 * 0.5), (0.9, 12.5 * 1.35), (2.249, 12.5 * 0.001), (2.251, 0.0)] {
+    for (r, expected) in [
+        (1.75, 12.5 * 0.5),
+        (0.9, 12.5 * 1.35),
+        (2.249, 12.5 * 0.001),
+        (2.251, 0.0),
+    ] {
         let f = colloid_forces(pair(1, 0, r, [0.0, 0.0]), 0.0);
         // The point (id 1) is at +x from the colloid: pushed to +x.
-        assert!((f[1][0] - expected).abs() < 1e-9, "r = {r}: {} vs {expected}", f[1][0]);
+        assert!(
+            (f[1][0] - expected).abs() < 1e-9,
+            "r = {r}: {} vs {expected}",
+            f[1][0]
+        );
         assert_eq!(f[0][0], -f[1][0], "antisymmetric to the bit");
         assert_eq!([f[0][1], f[0][2]], [0.0, 0.0]);
     }
@@ -79,13 +104,32 @@ fn colloid_fluid_dpd_acts_from_the_colloid_surface() {
 fn colloids_repel_by_the_double_layer_and_lubricate_within_the_activation_gap() {
     let mu = solvent_viscosity(3.0, 4.5);
     let pre = 6.0 * std::f64::consts::PI * mu * (0.5 * R).powi(2);
-    for (h, v) in [(0.05, 0.3), (0.005, -0.2), (0.3, 0.5), (0.99, 0.1), (1.01, 0.1), (-0.05, 0.0)] {
+    for (h, v) in [
+        (0.05, 0.3),
+        (0.005, -0.2),
+        (0.3, 0.5),
+        (0.99, 0.1),
+        (1.01, 0.1),
+        (-0.05, 0.0),
+    ] {
         // Colloid 1 at +x moving at v, colloid 0 at rest: r̂·v_ij (r̂ from 1 to 0 is −x, v_01 = −v) = v.
         let f = colloid_forces(pair(1, 1, 2.0 * R + h, [0.0, v]), 0.0);
-        let dl = if h < 1.0 { 25.0 * (-5.0 * h).exp() } else { 0.0 };
-        let lub = if h < 0.125 { -pre / h.max(0.01) * v } else { 0.0 };
+        let dl = if h < 1.0 {
+            25.0 * (-5.0 * h).exp()
+        } else {
+            0.0
+        };
+        let lub = if h < 0.125 {
+            -pre / h.max(0.01) * v
+        } else {
+            0.0
+        };
         let expected = dl + lub; // on colloid 0 along r̂ = −x
-        assert!((-f[0][0] - expected).abs() < 1e-9 * expected.abs().max(1.0), "h = {h}: {} vs {expected}", -f[0][0]);
+        assert!(
+            (-f[0][0] - expected).abs() < 1e-9 * expected.abs().max(1.0),
+            "h = {h}: {} vs {expected}",
+            -f[0][0]
+        );
         assert_eq!(f[1][0], -f[0][0], "antisymmetric to the bit");
     }
     // The conservative part is −dU/dr of U = (F0/κ)·(e^(−κh) − e^(−κh_c)).
@@ -107,5 +151,8 @@ fn the_lubrication_noise_is_pairwise_and_switches_off_with_the_friction() {
     assert_eq!(inside[0][0], -inside[1][0]);
     assert!((inside[1][0] - dl).abs() > 1e-6, "a random force acts");
     let outside = colloid_forces(pair(1, 1, 2.0 * R + 0.2, [0.0, 0.0]), 1.0);
-    assert!((outside[1][0] - 25.0 * (-1.0f64).exp()).abs() < 1e-12, "no noise beyond ξ_on");
+    assert!(
+        (outside[1][0] - 25.0 * (-1.0f64).exp()).abs() < 1e-12,
+        "no noise beyond ξ_on"
+    );
 }

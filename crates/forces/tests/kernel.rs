@@ -17,8 +17,8 @@ fn table() -> PairTable {
 
 /// Forces (indexed by id) on `p` from the kernel, and the total virial.
 fn kernel_forces(mut p: Particles) -> (Vec<[f64; 3]>, f64) {
-    let simbox = SimBox::new([5.0, 5.0, 5.0]).unwrap();
-    let mut list = NeighborList::new(&simbox, 1.0, 0.3).unwrap();
+    let simbox = SimBox::new([5.0, 5.0, 5.0]).expect("box");
+    let mut list = NeighborList::new(&simbox, 1.0, 0.3).expect("list");
     list.build(&simbox, &mut p);
     let mut pf = PairForces::new();
     let vel = p.vel.clone();

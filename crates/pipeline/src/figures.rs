@@ -225,7 +225,9 @@ impl PlannedFigure {
             .iter()
             .filter(|r| {
                 let (run, analysis) = (plan.run_dir(&r.name), plan.analysis_dir(&r.name));
-                self.inputs.iter().any(|p| p.starts_with(&run) || p.starts_with(&analysis))
+                self.inputs
+                    .iter()
+                    .any(|p| p.starts_with(&run) || p.starts_with(&analysis))
             })
             .collect()
     }
@@ -234,13 +236,19 @@ impl PlannedFigure {
 /// The figure `id`.
 pub fn find(id: &str) -> Result<&'static Figure> {
     FIGURES.iter().find(|f| f.id == id).with_context(|| {
-        format!("no figure {id}; the figures are {}", FIGURES.iter().map(|f| f.id).collect::<Vec<_>>().join(", "))
+        format!(
+            "no figure {id}; the figures are {}",
+            FIGURES.iter().map(|f| f.id).collect::<Vec<_>>().join(", ")
+        )
     })
 }
 
 /// Colour of a volume fraction or a force within a figure: its rank among the values drawn.
 fn rank(values: &[f64], v: f64) -> usize {
-    values.iter().position(|x| (x - v).abs() < 1e-9).unwrap_or(0)
+    values
+        .iter()
+        .position(|x| (x - v).abs() < 1e-9)
+        .unwrap_or(0)
 }
 
 fn close(a: Option<f64>, b: f64) -> bool {
@@ -252,7 +260,9 @@ pub fn span(values: &[f64]) -> (f64, f64) {
     values
         .iter()
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        })
 }
 
 fn sorted_unique(mut v: Vec<f64>) -> Vec<f64> {
@@ -273,7 +283,10 @@ impl<'a> Select<'a> {
 
     /// The planar runs of the baseline variant (the paper's model; other variants are the sensitivity's).
     pub fn planar(&self) -> Vec<&'a PlannedRun> {
-        self.plan.baseline_runs().filter(|r| r.is_planar()).collect()
+        self.plan
+            .baseline_runs()
+            .filter(|r| r.is_planar())
+            .collect()
     }
 
     pub fn phis(&self) -> Vec<f64> {
@@ -287,16 +300,21 @@ impl<'a> Select<'a> {
 
     /// The F_D of the single-force figures: the report setting, else the largest.
     pub fn force(&self) -> Option<f64> {
-        self.plan
-            .report
-            .force
-            .or_else(|| sorted_unique(self.planar().iter().filter_map(|r| r.force).collect()).last().copied())
+        self.plan.report.force.or_else(|| {
+            sorted_unique(self.planar().iter().filter_map(|r| r.force).collect())
+                .last()
+                .copied()
+        })
     }
 
     /// Planar runs at the figure φ, by F_D.
     pub fn by_force(&self) -> Vec<&'a PlannedRun> {
         let phi = self.phi().unwrap_or(f64::NAN);
-        let mut runs: Vec<_> = self.planar().into_iter().filter(|r| close(r.phi, phi)).collect();
+        let mut runs: Vec<_> = self
+            .planar()
+            .into_iter()
+            .filter(|r| close(r.phi, phi))
+            .collect();
         runs.sort_by(|a, b| a.force.unwrap_or(0.0).total_cmp(&b.force.unwrap_or(0.0)));
         runs
     }
@@ -304,7 +322,11 @@ impl<'a> Select<'a> {
     /// Planar runs at the figure F_D, by φ.
     pub fn by_phi(&self) -> Vec<&'a PlannedRun> {
         let f = self.force().unwrap_or(f64::NAN);
-        let mut runs: Vec<_> = self.planar().into_iter().filter(|r| close(r.force, f)).collect();
+        let mut runs: Vec<_> = self
+            .planar()
+            .into_iter()
+            .filter(|r| close(r.force, f))
+            .collect();
         runs.sort_by(|a, b| a.phi.unwrap_or(0.0).total_cmp(&b.phi.unwrap_or(0.0)));
         runs
     }
@@ -317,13 +339,21 @@ impl<'a> Select<'a> {
         let Some(rough) = study.iter().find(|r| !r.is_planar()) else {
             return Vec::new();
         };
-        let (phi, force) = (rough.phi.unwrap_or(f64::NAN), rough.force.unwrap_or(f64::NAN));
+        let (phi, force) = (
+            rough.phi.unwrap_or(f64::NAN),
+            rough.force.unwrap_or(f64::NAN),
+        );
         let mut runs: Vec<_> = study
             .iter()
             .copied()
             .filter(|r| !r.is_planar() && close(r.phi, phi) && close(r.force, force))
             .collect();
-        let planar = |phi: f64| study.iter().copied().find(|r| r.is_planar() && close(r.phi, phi) && close(r.force, force));
+        let planar = |phi: f64| {
+            study
+                .iter()
+                .copied()
+                .find(|r| r.is_planar() && close(r.phi, phi) && close(r.force, force))
+        };
         if let Some(p) = planar(phi).or_else(|| planar(self.phi().unwrap_or(f64::NAN))) {
             runs.insert(0, p);
         }
@@ -343,7 +373,11 @@ impl<'a> Select<'a> {
 pub fn planned(plan: &Plan) -> Vec<PlannedFigure> {
     FIGURES
         .iter()
-        .map(|figure| PlannedFigure { figure, id: figure.id, inputs: (figure.inputs)(plan) })
+        .map(|figure| PlannedFigure {
+            figure,
+            id: figure.id,
+            inputs: (figure.inputs)(plan),
+        })
         .filter(|f| !f.inputs.is_empty())
         .collect()
 }
@@ -357,7 +391,9 @@ mod inputs {
 
     // bins.parquet is written by the same rule as channel.json, before it: channel.json stands for both.
     fn channels<'a>(plan: &Plan, runs: impl IntoIterator<Item = &'a PlannedRun>) -> Vec<PathBuf> {
-        runs.into_iter().map(|r| plan.analysis_dir(&r.name).join("channel.json")).collect()
+        runs.into_iter()
+            .map(|r| plan.analysis_dir(&r.name).join("channel.json"))
+            .collect()
     }
 
     /// The planar runs at the figure φ, by F_D.
@@ -386,7 +422,9 @@ mod inputs {
         if runs.is_empty() {
             return runs;
         }
-        runs.into_iter().chain([plan.sweep_dir().join("sweep.json")]).collect()
+        runs.into_iter()
+            .chain([plan.sweep_dir().join("sweep.json")])
+            .collect()
     }
 
     /// The study runs, where their windows open at the detected steady state.
@@ -400,8 +438,13 @@ mod inputs {
         if plan.analysis.criteria.is_empty() && plan.analysis.kinetic_frames.is_empty() {
             return Vec::new();
         }
-        let subs: Vec<String> =
-            plan.analysis.extra().into_iter().map(|(n, _)| n).filter(|n| n != "common").collect();
+        let subs: Vec<String> = plan
+            .analysis
+            .extra()
+            .into_iter()
+            .map(|(n, _)| n)
+            .filter(|n| n != "common")
+            .collect();
         Select::new(plan)
             .by_force()
             .into_iter()
@@ -418,7 +461,11 @@ mod inputs {
         match plan.analysis.common_window {
             Some(_) if plan.variant_runs().next().is_some() => plan
                 .runs_of(RunKind::Study)
-                .map(|r| plan.analysis_dir(&r.name).join("common").join("channel.json"))
+                .map(|r| {
+                    plan.analysis_dir(&r.name)
+                        .join("common")
+                        .join("channel.json")
+                })
                 .collect(),
             _ => Vec::new(),
         }
@@ -426,16 +473,24 @@ mod inputs {
 
     /// The speed–accuracy scans' runs.
     pub fn scans(plan: &Plan) -> Vec<PathBuf> {
-        Select::new(plan).scans().into_iter().map(|r| plan.run_target(r)).collect()
+        Select::new(plan)
+            .scans()
+            .into_iter()
+            .map(|r| plan.run_target(r))
+            .collect()
     }
 }
 
 fn read_channel(plan: &Plan, run: &PlannedRun) -> Result<Channel> {
-    Ok(table::read_json(&plan.analysis_dir(&run.name).join("channel.json"))?)
+    Ok(table::read_json(
+        &plan.analysis_dir(&run.name).join("channel.json"),
+    )?)
 }
 
 fn read_bins(plan: &Plan, run: &PlannedRun) -> Result<BTreeMap<String, Vec<f64>>> {
-    Ok(table::read_columns(&plan.analysis_dir(&run.name).join("bins.parquet"))?)
+    Ok(table::read_columns(
+        &plan.analysis_dir(&run.name).join("bins.parquet"),
+    )?)
 }
 
 pub fn read_sweep(plan: &Plan) -> Result<Sweep> {
@@ -443,7 +498,8 @@ pub fn read_sweep(plan: &Plan) -> Result<Sweep> {
 }
 
 fn column<'m>(bins: &'m BTreeMap<String, Vec<f64>>, name: &str) -> Result<&'m Vec<f64>> {
-    bins.get(name).with_context(|| format!("bins table has no column {name}"))
+    bins.get(name)
+        .with_context(|| format!("bins table has no column {name}"))
 }
 
 fn run_label(r: &PlannedRun) -> String {
@@ -451,7 +507,11 @@ fn run_label(r: &PlannedRun) -> String {
         "F_D = {}, φ = {:.2}{}",
         r.force.unwrap_or(f64::NAN),
         r.phi.unwrap_or(f64::NAN),
-        if r.is_planar() { String::new() } else { format!(", {}", r.walls.as_deref().unwrap_or("")) }
+        if r.is_planar() {
+            String::new()
+        } else {
+            format!(", {}", r.walls.as_deref().unwrap_or(""))
+        }
     )
 }
 
@@ -487,72 +547,159 @@ const STRESS: &str = "kT/r_c³";
 pub fn draw(plan: &Plan, id: &str) -> Result<Chart> {
     let mut chart = (find(id)?.draw)(plan)?;
     if chart.is_empty() && chart.note.is_none() {
-        chart.note = Some("No data: the runs of this figure gave no values (see the report's run table).".into());
+        chart.note = Some(
+            "No data: the runs of this figure gave no values (see the report's run table).".into(),
+        );
     }
     Ok(chart)
 }
 
 fn fig04_velocity(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
-    profile(plan, &s.by_force(), "vx", Chart::new(
-    format!("Velocity across the channel, φ_box = {:.2}, planar walls", s.phi().unwrap_or(f64::NAN)),
-    Y, "mean velocity v_x / (r_c/τ)"), run_label)
+    profile(
+        plan,
+        &s.by_force(),
+        "vx",
+        Chart::new(
+            format!(
+                "Velocity across the channel, φ_box = {:.2}, planar walls",
+                s.phi().unwrap_or(f64::NAN)
+            ),
+            Y,
+            "mean velocity v_x / (r_c/τ)",
+        ),
+        run_label,
+    )
 }
 
 fn fig09_tau_xx(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
-    profile(plan, &s.by_force(), "tau_xx", Chart::new(
-    format!("τ_xx across the channel, φ_box = {:.2}", s.phi().unwrap_or(f64::NAN)), Y,
-    format!("τ_xx / ({STRESS})")), run_label)
+    profile(
+        plan,
+        &s.by_force(),
+        "tau_xx",
+        Chart::new(
+            format!(
+                "τ_xx across the channel, φ_box = {:.2}",
+                s.phi().unwrap_or(f64::NAN)
+            ),
+            Y,
+            format!("τ_xx / ({STRESS})"),
+        ),
+        run_label,
+    )
 }
 
 fn fig13_tau_yy(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
-    profile(plan, &s.by_force(), "tau_yy", Chart::new(
-    format!("τ_yy across the channel, φ_box = {:.2}", s.phi().unwrap_or(f64::NAN)), Y,
-    format!("τ_yy / ({STRESS})")), run_label)
+    profile(
+        plan,
+        &s.by_force(),
+        "tau_yy",
+        Chart::new(
+            format!(
+                "τ_yy across the channel, φ_box = {:.2}",
+                s.phi().unwrap_or(f64::NAN)
+            ),
+            Y,
+            format!("τ_yy / ({STRESS})"),
+        ),
+        run_label,
+    )
 }
 
 fn fig14_tau_yy_phi(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
     let phi_label = |phi: f64| format!("φ_box = {phi:.2}");
-    profile(plan, &s.by_phi(), "tau_yy", Chart::new(
-    format!("τ_yy across the channel, F_D = {}", s.force().unwrap_or(f64::NAN)), Y,
-    format!("τ_yy / ({STRESS})")), |r| phi_label(r.phi.unwrap_or(f64::NAN)))
+    profile(
+        plan,
+        &s.by_phi(),
+        "tau_yy",
+        Chart::new(
+            format!(
+                "τ_yy across the channel, F_D = {}",
+                s.force().unwrap_or(f64::NAN)
+            ),
+            Y,
+            format!("τ_yy / ({STRESS})"),
+        ),
+        |r| phi_label(r.phi.unwrap_or(f64::NAN)),
+    )
 }
 
 fn fig16_topology(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
-    profile(plan, &s.by_walls(), "vx", Chart::new(
-    "Velocity across the channel for each wall topology", Y, "mean velocity v_x / (r_c/τ)"),
-    |r| format!("{} (φ = {:.2}, F_D = {})", r.walls.as_deref().unwrap_or(""), r.phi.unwrap_or(f64::NAN), r.force.unwrap_or(f64::NAN)))
+    profile(
+        plan,
+        &s.by_walls(),
+        "vx",
+        Chart::new(
+            "Velocity across the channel for each wall topology",
+            Y,
+            "mean velocity v_x / (r_c/τ)",
+        ),
+        |r| {
+            format!(
+                "{} (φ = {:.2}, F_D = {})",
+                r.walls.as_deref().unwrap_or(""),
+                r.phi.unwrap_or(f64::NAN),
+                r.force.unwrap_or(f64::NAN)
+            )
+        },
+    )
 }
 
 fn fig11_tau_xy(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
 
-    let mut chart = profile(plan, &s.by_force(), "tau_xy", Chart::new(
-        format!("τ_xy across the channel, φ_box = {:.2}", s.phi().unwrap_or(f64::NAN)), Y,
-        format!("τ_xy / ({STRESS})")), run_label)?;
+    let mut chart = profile(
+        plan,
+        &s.by_force(),
+        "tau_xy",
+        Chart::new(
+            format!(
+                "τ_xy across the channel, φ_box = {:.2}",
+                s.phi().unwrap_or(f64::NAN)
+            ),
+            Y,
+            format!("τ_xy / ({STRESS})"),
+        ),
+        run_label,
+    )?;
     let fits: Vec<Series> = chart
         .series
         .iter()
         .filter_map(|d| {
-            let (x, y): (Vec<f64>, Vec<f64>) = d.points.iter().filter(|p| p[1].is_finite()).map(|p| (p[0], p[1])).unzip();
+            let (x, y): (Vec<f64>, Vec<f64>) = d
+                .points
+                .iter()
+                .filter(|p| p[1].is_finite())
+                .map(|p| (p[0], p[1]))
+                .unzip();
             let line = plugflow_analysis::fit::polynomial("τ_xy(y)", &x, &y, 1).ok()?;
             let (lo, hi) = (x.first().copied()?, x.last().copied()?);
-            Some(Series::new("", vec![[lo, line.eval(lo)], [hi, line.eval(hi)]], Style::Dashed, d.colour))
+            Some(Series::new(
+                "",
+                vec![[lo, line.eval(lo)], [hi, line.eval(hi)]],
+                Style::Dashed,
+                d.colour,
+            ))
         })
         .collect();
     chart.series.extend(fits);
-    chart.note = Some("Dashed: straight lines fitted to each profile (the paper's Fig. 11 fits).".into());
+    chart.note =
+        Some("Dashed: straight lines fitted to each profile (the paper's Fig. 11 fits).".into());
     Ok(chart)
 }
 
 fn fig05_normalised(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
 
-    let mut chart = Chart::new("Normalised velocity (v − v_s)/(v_c − v_s), planar walls", Y, "(v − v_s)/(v_c − v_s)");
+    let mut chart = Chart::new(
+        "Normalised velocity (v − v_s)/(v_c − v_s), planar walls",
+        Y,
+        "(v − v_s)/(v_c − v_s)",
+    );
     let mut missing = Vec::new();
     for (k, r) in s.by_force().iter().enumerate() {
         let c = read_channel(plan, r)?;
@@ -564,8 +711,14 @@ fn fig05_normalised(plan: &Plan) -> Result<Chart> {
         let y = column(&bins, "y")?;
         let v = column(&bins, "vx")?;
         let d = plug.velocity - c.slip;
-        let points = y.iter().zip(v).map(|(&y, &v)| [y, (v - c.slip) / d]).collect();
-        chart.series.push(Series::new(run_label(r), points, Style::LinePoints, k));
+        let points = y
+            .iter()
+            .zip(v)
+            .map(|(&y, &v)| [y, (v - c.slip) / d])
+            .collect();
+        chart
+            .series
+            .push(Series::new(run_label(r), points, Style::LinePoints, k));
     }
     if !missing.is_empty() {
         chart.note = Some(format!("No plug (so no v_c) in: {}", missing.join(", ")));
@@ -578,59 +731,116 @@ fn fig04_layer(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
     let paper = plugflow_report::paper::LAYER_THICKNESS_60;
 
-    let mut chart = Chart::new("Shear-layer thickness against volume fraction", "φ_box", "b / σ_c");
+    let mut chart = Chart::new(
+        "Shear-layer thickness against volume fraction",
+        "φ_box",
+        "b / σ_c",
+    );
     let (mut points, mut means) = (Vec::new(), BTreeMap::<String, Vec<f64>>::new());
     for r in s.planar() {
         if let Some(l) = read_channel(plan, r)?.layer {
             points.push([r.phi.unwrap_or(f64::NAN), l.thickness_over_sigma]);
-            means.entry(format!("{:.4}", r.phi.unwrap_or(0.0))).or_default().push(l.thickness_over_sigma);
+            means
+                .entry(format!("{:.4}", r.phi.unwrap_or(0.0)))
+                .or_default()
+                .push(l.thickness_over_sigma);
         }
     }
     let mean_line = means
         .iter()
-        .map(|(phi, b)| [phi.parse().unwrap_or(f64::NAN), b.iter().sum::<f64>() / b.len() as f64])
+        .map(|(phi, b)| {
+            [
+                phi.parse().unwrap_or(f64::NAN),
+                b.iter().sum::<f64>() / b.len() as f64,
+            ]
+        })
         .collect();
-    chart.series.push(Series::new("runs (all F_D)", points, Style::Points, 0));
-    chart.series.push(Series::new("mean over F_D", mean_line, Style::LinePoints, 1));
-    chart.note = Some(format!("Paper: b ≈ {paper} σ_c at φ = 0.60 in a 48 r_c channel, growing as φ falls."));
+    chart
+        .series
+        .push(Series::new("runs (all F_D)", points, Style::Points, 0));
+    chart.series.push(Series::new(
+        "mean over F_D",
+        mean_line,
+        Style::LinePoints,
+        1,
+    ));
+    chart.note = Some(format!(
+        "Paper: b ≈ {paper} σ_c at φ = 0.60 in a 48 r_c channel, growing as φ falls."
+    ));
     Ok(chart)
 }
 
 fn fig06_fluctuation(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
 
-    let mut chart = Chart::new("Shear-stress fluctuation in the layer over the wall shear stress", "F_D / (kT/r_c)", "√⟨Δτ_xy²⟩_max / τ_w");
-    per_phi_points(plan, &s, &mut chart, |c| Some((c.f_d, c.layer.as_ref()?.fluctuation_ratio)))?;
+    let mut chart = Chart::new(
+        "Shear-stress fluctuation in the layer over the wall shear stress",
+        "F_D / (kT/r_c)",
+        "√⟨Δτ_xy²⟩_max / τ_w",
+    );
+    per_phi_points(plan, &s, &mut chart, |c| {
+        Some((c.f_d, c.layer.as_ref()?.fluctuation_ratio))
+    })?;
     Ok(chart)
 }
 
 fn fig10_plug_tau_xx(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
 
-    let mut chart = Chart::new("|τ_xx| in the plug against the plug velocity", "plug velocity v_c / (r_c/τ)", format!("|τ_xx| in the plug / ({STRESS})"));
-    per_phi_points(plan, &s, &mut chart, |c| Some((c.plug.as_ref()?.velocity, c.plug.as_ref()?.tau_xx_max_abs)))?;
+    let mut chart = Chart::new(
+        "|τ_xx| in the plug against the plug velocity",
+        "plug velocity v_c / (r_c/τ)",
+        format!("|τ_xx| in the plug / ({STRESS})"),
+    );
+    per_phi_points(plan, &s, &mut chart, |c| {
+        Some((c.plug.as_ref()?.velocity, c.plug.as_ref()?.tau_xx_max_abs))
+    })?;
     let sweep = read_sweep(plan)?;
-    add_fits(&s, &mut chart, &sweep, |g| match &g.plug_stress { Outcome::Fit(p) => Some(p.clone()), _ => None });
+    add_fits(&s, &mut chart, &sweep, |g| match &g.plug_stress {
+        Outcome::Fit(p) => Some(p.clone()),
+        _ => None,
+    });
     Ok(chart)
 }
 
 fn fig12_wall_stress(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
 
-    let mut chart = Chart::new("Wall shear stress against the plug velocity", "plug velocity v_c / (r_c/τ)", format!("τ_w / ({STRESS})"));
-    per_phi_points(plan, &s, &mut chart, |c| Some((c.plug.as_ref()?.velocity, c.wall_stress.force_balance)))?;
+    let mut chart = Chart::new(
+        "Wall shear stress against the plug velocity",
+        "plug velocity v_c / (r_c/τ)",
+        format!("τ_w / ({STRESS})"),
+    );
+    per_phi_points(plan, &s, &mut chart, |c| {
+        Some((c.plug.as_ref()?.velocity, c.wall_stress.force_balance))
+    })?;
     let sweep = read_sweep(plan)?;
-    add_fits(&s, &mut chart, &sweep, |g| match &g.wall_line { Outcome::Fit(p) => Some(p.clone()), _ => None });
+    add_fits(&s, &mut chart, &sweep, |g| match &g.wall_line {
+        Outcome::Fit(p) => Some(p.clone()),
+        _ => None,
+    });
     Ok(chart)
 }
 
 fn fig15_yield(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
 
-    let mut chart = Chart::new("Yield points at the shear-layer edges", format!("τ_xy / ({STRESS})"), format!("τ_xx / ({STRESS})"));
-    per_phi_points(plan, &s, &mut chart, |c| Some((c.layer.as_ref()?.yield_tau_xy, c.layer.as_ref()?.yield_tau_xx)))?;
+    let mut chart = Chart::new(
+        "Yield points at the shear-layer edges",
+        format!("τ_xy / ({STRESS})"),
+        format!("τ_xx / ({STRESS})"),
+    );
+    per_phi_points(plan, &s, &mut chart, |c| {
+        Some((
+            c.layer.as_ref()?.yield_tau_xy,
+            c.layer.as_ref()?.yield_tau_xx,
+        ))
+    })?;
     let sweep = read_sweep(plan)?;
-    add_fits(&s, &mut chart, &sweep, |g| match &g.yield_surface.tau_xx { Outcome::Fit(p) => Some(p.clone()), _ => None });
+    add_fits(&s, &mut chart, &sweep, |g| match &g.yield_surface.tau_xx {
+        Outcome::Fit(p) => Some(p.clone()),
+        _ => None,
+    });
     Ok(chart)
 }
 
@@ -638,14 +848,28 @@ fn fig07_power_law(plan: &Plan) -> Result<Chart> {
     let s = Select::new(plan);
     let phi_label = |phi: f64| format!("φ_box = {phi:.2}");
 
-    let mut chart = Chart::new("Shear stress against shear rate in the shear layer", "log10(γ̇ · τ)", format!("log10(τ_xy / ({STRESS}))"));
+    let mut chart = Chart::new(
+        "Shear stress against shear rate in the shear layer",
+        "log10(γ̇ · τ)",
+        format!("log10(τ_xy / ({STRESS}))"),
+    );
     let phis = s.phis();
     for r in s.planar() {
         let c = read_channel(plan, r)?;
         let k = rank(&phis, r.phi.unwrap_or(f64::NAN));
-        let points = c.layer_points.iter().map(|&(g, t)| [g.log10(), t.log10()]).collect();
-        let label = if chart.series.iter().any(|x| x.colour == k) { String::new() } else { phi_label(phis[k]) };
-        chart.series.push(Series::new(label, points, Style::Points, k));
+        let points = c
+            .layer_points
+            .iter()
+            .map(|&(g, t)| [g.log10(), t.log10()])
+            .collect();
+        let label = if chart.series.iter().any(|x| x.colour == k) {
+            String::new()
+        } else {
+            phi_label(phis[k])
+        };
+        chart
+            .series
+            .push(Series::new(label, points, Style::Points, k));
     }
     let sweep = read_sweep(plan)?;
     let mut notes = Vec::new();
@@ -654,17 +878,34 @@ fn fig07_power_law(plan: &Plan) -> Result<Chart> {
         let k = rank(&phis, phi);
         match &g.power_law {
             Outcome::Fit(p) => {
-                let xs: Vec<f64> = chart.series.iter().filter(|x| x.colour == k).flat_map(|x| x.points.iter().map(|p| p[0])).filter(|v| v.is_finite()).collect();
+                let xs: Vec<f64> = chart
+                    .series
+                    .iter()
+                    .filter(|x| x.colour == k)
+                    .flat_map(|x| x.points.iter().map(|p| p[0]))
+                    .filter(|v| v.is_finite())
+                    .collect();
                 let (lo, hi) = span(&xs);
                 if lo < hi {
                     let line = |x: f64| p.k.log10() + p.n * x;
-                    chart.series.push(Series::new(format!("fit φ = {phi:.2}: n = {:.2} ± {:.2}, R² = {:.2}", p.n, p.n_err, p.r2), vec![[lo, line(lo)], [hi, line(hi)]], Style::Dashed, k));
+                    chart.series.push(Series::new(
+                        format!(
+                            "fit φ = {phi:.2}: n = {:.2} ± {:.2}, R² = {:.2}",
+                            p.n, p.n_err, p.r2
+                        ),
+                        vec![[lo, line(lo)], [hi, line(hi)]],
+                        Style::Dashed,
+                        k,
+                    ));
                 }
             }
             Outcome::Failed { error } => notes.push(format!("φ = {phi:.2}: {error}")),
         }
     }
-    let paper: Vec<String> = plugflow_report::paper::POWER_LAW.iter().map(|(phi, n, _)| format!("n = {n} at φ = {phi}")).collect();
+    let paper: Vec<String> = plugflow_report::paper::POWER_LAW
+        .iter()
+        .map(|(phi, n, _)| format!("n = {n} at φ = {phi}"))
+        .collect();
     chart.note = Some(format!("Paper: {}. {}", paper.join(", "), notes.join("; ")));
     chart.legend = Legend::LowerRight;
     Ok(chart)
@@ -683,16 +924,27 @@ fn per_phi_points(
     for r in s.planar() {
         let c = read_channel(plan, r)?;
         match value(&c) {
-            Some((x, y)) => by_phi.entry(rank(&phis, r.phi.unwrap_or(f64::NAN))).or_default().push([x, y]),
+            Some((x, y)) => by_phi
+                .entry(rank(&phis, r.phi.unwrap_or(f64::NAN)))
+                .or_default()
+                .push([x, y]),
             None => missing.push(r.name.clone()),
         }
     }
     for (k, mut points) in by_phi {
         points.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        chart.series.push(Series::new(format!("φ_box = {:.2}", phis[k]), points, Style::Points, k));
+        chart.series.push(Series::new(
+            format!("φ_box = {:.2}", phis[k]),
+            points,
+            Style::Points,
+            k,
+        ));
     }
     if !missing.is_empty() {
-        chart.note = Some(format!("Not defined (no plug or no layer) for: {}", missing.join(", ")));
+        chart.note = Some(format!(
+            "Not defined (no plug or no layer) for: {}",
+            missing.join(", ")
+        ));
     }
     Ok(())
 }
@@ -717,7 +969,10 @@ fn add_fits(
             .collect();
         let (lo, hi) = span(&xs);
         if lo < hi {
-            let points = (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|x| [x, p.eval(x)]).collect();
+            let points = (0..=40)
+                .map(|i| lo + (hi - lo) * i as f64 / 40.0)
+                .map(|x| [x, p.eval(x)])
+                .collect();
             chart.series.push(Series::new("", points, Style::Dashed, k));
         }
     }
@@ -739,24 +994,52 @@ mod tests {
 
         let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let dir = std::env::temp_dir().join(format!("plugflow-figures-{}", std::process::id()));
-        let plan = crate::pipeline::plan(&repo.join("pipelines/quick.toml"), "quick", &dir.join("data"), &dir.join("reports"))
-            .expect("plan");
+        let plan = crate::pipeline::plan(
+            &repo.join("pipelines/quick.toml"),
+            "quick",
+            &dir.join("data"),
+            &dir.join("reports"),
+        )
+        .expect("plan");
         let planned = planned(&plan);
         let get = |id: &str| planned.iter().find(|f| f.id == id);
         let names = |id: &str| -> Vec<String> {
-            let mut n: Vec<String> = get(id).expect(id).runs(&plan).iter().map(|r| r.name.clone()).collect();
+            let mut n: Vec<String> = get(id)
+                .expect(id)
+                .runs(&plan)
+                .iter()
+                .map(|r| r.name.clone())
+                .collect();
             n.sort();
             n
         };
         // The velocity profiles: the densest planar φ (0.50) at each F_D.
-        assert_eq!(names("fig04-velocity"), ["planar-p50-f060", "planar-p50-f090", "planar-p50-f120"]);
+        assert_eq!(
+            names("fig04-velocity"),
+            ["planar-p50-f060", "planar-p50-f090", "planar-p50-f120"]
+        );
         // The topologies: one run each at the rough walls' (φ, F_D), planar first.
-        assert_eq!(names("fig16-topology"), ["planar-p40-f120", "sawtooth-p40-f120", "sinusoid-p40-f120", "square-p40-f120"]);
+        assert_eq!(
+            names("fig16-topology"),
+            [
+                "planar-p40-f120",
+                "sawtooth-p40-f120",
+                "sinusoid-p40-f120",
+                "square-p40-f120"
+            ]
+        );
         // The laws across φ read the sweep too.
         let power_law = &get("fig07-power-law").expect("fig07").inputs;
-        assert!(power_law.contains(&plan.sweep_dir().join("sweep.json")) && power_law.len() == 7, "{power_law:?}");
+        assert!(
+            power_law.contains(&plan.sweep_dir().join("sweep.json")) && power_law.len() == 7,
+            "{power_law:?}"
+        );
         // The speed–accuracy charts draw the scans' runs and nothing else.
-        assert!(names("stability").iter().all(|n| n.starts_with("scan-")), "{:?}", names("stability"));
+        assert!(
+            names("stability").iter().all(|n| n.starts_with("scan-")),
+            "{:?}",
+            names("stability")
+        );
         // A figure this pipeline has no runs for is left out, not given someone else's.
         assert!(get("sensitivity").is_none() && get("yield-criteria").is_none());
         std::fs::remove_dir_all(&dir).ok();

@@ -4,7 +4,11 @@ use std::path::Path;
 
 /// `v` to `digits` decimals, a dash where it is not finite.
 pub fn f(v: f64, digits: usize) -> String {
-    if v.is_finite() { format!("{v:.digits$}") } else { "—".into() }
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "—".into()
+    }
 }
 
 /// As [`f`], a dash where there is no value.
@@ -14,7 +18,11 @@ pub fn opt(v: Option<f64>, digits: usize) -> String {
 
 /// `v ± e`, or `v` alone where the error is not finite.
 pub fn pm(v: f64, e: f64, digits: usize) -> String {
-    if e.is_finite() { format!("{} ± {}", f(v, digits), f(e, digits)) } else { f(v, digits) }
+    if e.is_finite() {
+        format!("{} ± {}", f(v, digits), f(e, digits))
+    } else {
+        f(v, digits)
+    }
 }
 
 /// A JSON file, if it exists and parses.

@@ -13,13 +13,12 @@ use plugflow_report::paper;
 
 use crate::figures;
 use crate::format::{f, json, opt};
-use crate::trends::{colloid_tau_yy, trends};
 use crate::pipeline::{Plan, PlannedRun, RunKind};
 use crate::scan;
+use crate::trends::{colloid_tau_yy, trends};
 
 /// Where the committed derived tables of the paper-scale runs live.
 pub const PAPER_SCALE: &str = "data/paper-scale";
-
 
 /// `runs/<name> (scene 1a2b3c…, code 4d5e6f…)` for each run a figure draws from.
 fn provenance(plan: &Plan, runs: &[&PlannedRun]) -> String {
@@ -48,7 +47,8 @@ fn provenance(plan: &Plan, runs: &[&PlannedRun]) -> String {
 pub fn write(plan: &Plan) -> Result<()> {
     let mut channels: BTreeMap<String, Channel> = BTreeMap::new();
     for r in plan.runs_of(RunKind::Study) {
-        if let Ok(c) = table::read_json::<Channel>(&plan.analysis_dir(&r.name).join("channel.json")) {
+        if let Ok(c) = table::read_json::<Channel>(&plan.analysis_dir(&r.name).join("channel.json"))
+        {
             channels.insert(r.name.clone(), c);
         }
     }
@@ -71,7 +71,10 @@ pub fn write(plan: &Plan) -> Result<()> {
         sections: Vec::new(),
     };
 
-    page.sections.extend(crate::study::sections(plan, &format!("Runs of {}", plan.name)));
+    page.sections.extend(crate::study::sections(
+        plan,
+        &format!("Runs of {}", plan.name),
+    ));
     page.sections.extend(crate::timestep::sections());
     // The paper-scale runs committed with the repository (data/paper-scale, drawn by `make figures` beside this
     // pipeline): their tables here, their figures on their own page.
@@ -133,13 +136,24 @@ pub fn write(plan: &Plan) -> Result<()> {
                 f(c.f_d, 3),
                 c.walls_label(),
                 f(c.slip, 3),
-                c.plug.as_ref().map_or_else(|| "no plug".into(), |p| format!("{} ± {}", f(p.velocity, 3), f(p.velocity_err, 3))),
-                c.plug.as_ref().map_or("—".into(), |p| f(100.0 * p.fraction, 0)),
-                c.layer.as_ref().map_or("—".into(), |l| f(l.thickness_over_sigma, 2)),
+                c.plug.as_ref().map_or_else(
+                    || "no plug".into(),
+                    |p| format!("{} ± {}", f(p.velocity, 3), f(p.velocity_err, 3)),
+                ),
+                c.plug
+                    .as_ref()
+                    .map_or("—".into(), |p| f(100.0 * p.fraction, 0)),
+                c.layer
+                    .as_ref()
+                    .map_or("—".into(), |l| f(l.thickness_over_sigma, 2)),
                 f(c.tau_yy_mean, 2),
                 opt(colloid_tyy, 2),
                 f(c.wall_stress.force_balance, 3),
-                format!("{} ({})", f(100.0 * c.momentum.residual, 1), f(100.0 * c.momentum.noise, 1)),
+                format!(
+                    "{} ({})",
+                    f(100.0 * c.momentum.residual, 1),
+                    f(100.0 * c.momentum.noise, 1)
+                ),
                 opt(cpu, 0),
             ]);
         }
@@ -182,23 +196,36 @@ pub fn write(plan: &Plan) -> Result<()> {
                 Outcome::Failed { error } => error.clone(),
             };
             let phi: f64 = g.phi.parse().unwrap_or(f64::NAN);
-            let published = paper::YIELD_SURFACES.iter().find(|y| (y.0 - phi).abs() < 0.025);
+            let published = paper::YIELD_SURFACES
+                .iter()
+                .find(|y| (y.0 - phi).abs() < 0.025);
             rows.push(vec![
                 g.phi.clone(),
                 ours,
                 if g.yield_surface.points == 0 {
                     "—".into()
                 } else {
-                    format!("{} ± {} ({} points)", f(g.yield_surface.tau_yy_mean, 2), f(g.yield_surface.tau_yy_std, 2), g.yield_surface.points)
+                    format!(
+                        "{} ± {} ({} points)",
+                        f(g.yield_surface.tau_yy_mean, 2),
+                        f(g.yield_surface.tau_yy_std, 2),
+                        g.yield_surface.points
+                    )
                 },
-                published.map_or("—".into(), |y| format!("τ_xx = {} τ_xy² + {} τ_xy + {}", y.1[2], y.1[1], y.1[0])),
+                published.map_or("—".into(), |y| {
+                    format!("τ_xx = {} τ_xy² + {} τ_xy + {}", y.1[2], y.1[1], y.1[0])
+                }),
                 published.map_or("—".into(), |y| y.2.to_string()),
             ]);
         }
         let mut t2 = Vec::new();
         for t in &sw.topology {
-            let col = paper::TOPOLOGIES.iter().position(|p| t.walls.starts_with(p));
-            let row = paper::TABLE_II_FORCES.iter().position(|x| (x - t.f_d).abs() < 1e-6);
+            let col = paper::TOPOLOGIES
+                .iter()
+                .position(|p| t.walls.starts_with(p));
+            let row = paper::TABLE_II_FORCES
+                .iter()
+                .position(|x| (x - t.f_d).abs() < 1e-6);
             let published = col.zip(row);
             t2.push(vec![
                 t.phi.clone(),
@@ -207,7 +234,9 @@ pub fn write(plan: &Plan) -> Result<()> {
                 f(t.tau_yy_mean.abs(), 2),
                 opt(t.plug_velocity, 3),
                 published.map_or("—".into(), |(c, r)| f(paper::TABLE_II_TAU_YY[r][c], 1)),
-                published.map_or("—".into(), |(c, r)| f(paper::TABLE_II_PLUG_VELOCITY[r][c], 1)),
+                published.map_or("—".into(), |(c, r)| {
+                    f(paper::TABLE_II_PLUG_VELOCITY[r][c], 1)
+                }),
             ]);
         }
         page.sections.push(Section {
@@ -239,7 +268,12 @@ pub fn write(plan: &Plan) -> Result<()> {
     }
 
     for planned in figures::planned(plan) {
-        let figures::Figure { id, counterpart, caption, .. } = planned.figure;
+        let figures::Figure {
+            id,
+            counterpart,
+            caption,
+            ..
+        } = planned.figure;
         let runs = planned.runs(plan);
         page.sections.push(Section {
             heading: format!("{counterpart}: {id}"),
@@ -262,16 +296,24 @@ pub fn write(plan: &Plan) -> Result<()> {
         let rows = scans
             .iter()
             .map(|r| {
-                let pct = |m: Option<scan::Measured>| m.map_or("—".into(), |m| format!("{} ± {}", f(100.0 * m.value, 2), f(100.0 * m.err, 2)));
+                let pct = |m: Option<scan::Measured>| {
+                    m.map_or("—".into(), |m| {
+                        format!("{} ± {}", f(100.0 * m.value, 2), f(100.0 * m.err, 2))
+                    })
+                };
                 vec![
                     r.system.clone(),
                     r.integrator.clone(),
                     r.dt.to_string(),
                     scan::verdict(r).to_string(),
                     opt(r.cpu_seconds_per_tau, 3),
-                    r.primary.map_or("—".into(), |m| format!("{} ± {}", f(m.value, 4), f(m.err, 4))),
+                    r.primary.map_or("—".into(), |m| {
+                        format!("{} ± {}", f(m.value, 4), f(m.err, 4))
+                    }),
                     pct(r.error),
-                    r.viscosity.map_or("—".into(), |m| format!("{} ± {}", f(m.value, 4), f(m.err, 4))),
+                    r.viscosity.map_or("—".into(), |m| {
+                        format!("{} ± {}", f(m.value, 4), f(m.err, 4))
+                    }),
                     pct(r.viscosity_error),
                     r.reason.clone().unwrap_or_default(),
                 ]
@@ -297,16 +339,21 @@ pub fn write(plan: &Plan) -> Result<()> {
             }],
             figures: Vec::new(),
         });
-        let mut csv = String::from("system,integrator,dt,verdict,cpu_seconds_per_tau,value,value_err,error,error_err,viscosity,viscosity_err,viscosity_error,viscosity_error_err,reason\n");
+        let mut csv = String::from(
+            "system,integrator,dt,verdict,cpu_seconds_per_tau,value,value_err,error,error_err,viscosity,viscosity_err,viscosity_error,viscosity_error_err,reason\n",
+        );
         for r in &scans {
-            let m = |m: Option<scan::Measured>| m.map_or(",".to_string(), |m| format!("{},{}", m.value, m.err));
+            let m = |m: Option<scan::Measured>| {
+                m.map_or(",".to_string(), |m| format!("{},{}", m.value, m.err))
+            };
             csv += &format!(
                 "{},{},{},{},{},{},{},{},{},\"{}\"\n",
                 r.system,
                 r.integrator,
                 r.dt,
                 scan::verdict(r),
-                r.cpu_seconds_per_tau.map_or(String::new(), |c| c.to_string()),
+                r.cpu_seconds_per_tau
+                    .map_or(String::new(), |c| c.to_string()),
                 m(r.primary),
                 m(r.error),
                 m(r.viscosity),
@@ -326,16 +373,30 @@ pub fn write(plan: &Plan) -> Result<()> {
                 let s = json(&plan.run_dir(&r.name).join("summary.json"));
                 let g = |k: &str, e: &str| {
                     s.as_ref()
-                        .and_then(|s| Some(format!("{} ± {}", f(s.get(k)?.as_f64()?, 4), f(s.get(e)?.as_f64()?, 4))))
+                        .and_then(|s| {
+                            Some(format!(
+                                "{} ± {}",
+                                f(s.get(k)?.as_f64()?, 4),
+                                f(s.get(e)?.as_f64()?, 4)
+                            ))
+                        })
                         .unwrap_or("—".into())
                 };
                 let t = s.as_ref().map(|s| &s["peculiar_temperature"]);
                 vec![
                     r.name.clone(),
-                    t.and_then(|t| Some(format!("{} ± {}", f(t["mean"].as_f64()?, 4), f(t["stderr"].as_f64()?, 4))))
-                        .unwrap_or("—".into()),
+                    t.and_then(|t| {
+                        Some(format!(
+                            "{} ± {}",
+                            f(t["mean"].as_f64()?, 4),
+                            f(t["stderr"].as_f64()?, 4)
+                        ))
+                    })
+                    .unwrap_or("—".into()),
                     g("pressure_mean", "pressure_stderr"),
-                    s.as_ref().and_then(|s| s["particle_steps_per_second"].as_f64()).map_or("—".into(), |v| format!("{:.2e}", v)),
+                    s.as_ref()
+                        .and_then(|s| s["particle_steps_per_second"].as_f64())
+                        .map_or("—".into(), |v| format!("{:.2e}", v)),
                     r.reference.clone(),
                     provenance(plan, &[r]),
                 ]
@@ -371,7 +432,11 @@ pub fn write(plan: &Plan) -> Result<()> {
         .sum();
     let analysis: f64 = plan
         .runs_of(RunKind::Study)
-        .filter_map(|r| json(&plan.analysis_dir(&r.name).join("bins.json"))?.get("seconds")?.as_f64())
+        .filter_map(|r| {
+            json(&plan.analysis_dir(&r.name).join("bins.json"))?
+                .get("seconds")?
+                .as_f64()
+        })
         .sum();
     page.sections.push(Section {
         heading: "Cost".into(),
@@ -385,7 +450,11 @@ pub fn write(plan: &Plan) -> Result<()> {
         ..Section::default()
     });
     page.write(&plan.reports)?;
-    eprintln!("wrote {} and {}", plan.reports.join("report.md").display(), plan.reports.join("index.html").display());
+    eprintln!(
+        "wrote {} and {}",
+        plan.reports.join("report.md").display(),
+        plan.reports.join("index.html").display()
+    );
     Ok(())
 }
 

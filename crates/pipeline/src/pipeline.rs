@@ -123,10 +123,22 @@ impl AnalysisSettings {
     pub fn extra(&self) -> Vec<(String, AnalysisSettings)> {
         let mut out = Vec::new();
         for c in &self.criteria {
-            out.push((format!("criterion-{c}"), AnalysisSettings { criterion: c.clone(), ..self.clone() }));
+            out.push((
+                format!("criterion-{c}"),
+                AnalysisSettings {
+                    criterion: c.clone(),
+                    ..self.clone()
+                },
+            ));
         }
         for k in &self.kinetic_frames {
-            out.push((format!("kinetic-{k}"), AnalysisSettings { kinetic: k.clone(), ..self.clone() }));
+            out.push((
+                format!("kinetic-{k}"),
+                AnalysisSettings {
+                    kinetic: k.clone(),
+                    ..self.clone()
+                },
+            ));
         }
         if let Some([from, to]) = self.common_window {
             out.push((
@@ -209,11 +221,20 @@ impl IntegratorChoice {
     /// keys (a λ, say) do not outlive the switch to a kind without them.
     pub fn overrides(&self) -> Result<Vec<String>> {
         match (self.kind.as_str(), self.lambda) {
-            ("groot-warren", Some(l)) => Ok(vec![format!("integrator={{ kind = \"groot-warren\", lambda = {l} }}")]),
+            ("groot-warren", Some(l)) => Ok(vec![format!(
+                "integrator={{ kind = \"groot-warren\", lambda = {l} }}"
+            )]),
             ("shardlow", None) => Ok(vec!["integrator={ kind = \"shardlow\" }".into()]),
-            ("groot-warren", None) => anyhow::bail!("integrator {}: groot-warren needs a lambda", self.name),
-            ("shardlow", Some(_)) => anyhow::bail!("integrator {}: shardlow takes no lambda", self.name),
-            (k, _) => anyhow::bail!("integrator {}: unknown kind {k} (groot-warren or shardlow)", self.name),
+            ("groot-warren", None) => {
+                anyhow::bail!("integrator {}: groot-warren needs a lambda", self.name)
+            }
+            ("shardlow", Some(_)) => {
+                anyhow::bail!("integrator {}: shardlow takes no lambda", self.name)
+            }
+            (k, _) => anyhow::bail!(
+                "integrator {}: unknown kind {k} (groot-warren or shardlow)",
+                self.name
+            ),
         }
     }
 
@@ -346,8 +367,10 @@ pub struct Plan {
 
 impl Plan {
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("{}: not a plan of this plugflow", path.display()))
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a plan of this plugflow", path.display()))
     }
 
     pub fn run_dir(&self, name: &str) -> PathBuf {
@@ -368,8 +391,11 @@ impl Plan {
 
     /// The file that says a run is done: `summary.json`, or `outcome` for runs that may fail.
     pub fn run_target(&self, run: &PlannedRun) -> PathBuf {
-        self.run_dir(&run.name)
-            .join(if run.may_fail() { "outcome" } else { "summary.json" })
+        self.run_dir(&run.name).join(if run.may_fail() {
+            "outcome"
+        } else {
+            "summary.json"
+        })
     }
 
     /// The planned scene of run `r`.
@@ -381,7 +407,10 @@ impl Plan {
     /// and the SLURM task, so that both make the same trajectory.
     pub fn simulate_command(&self, r: &PlannedRun, bin: &str) -> String {
         let initial = match &r.initial {
-            Some(from) => format!(" --initial {}", self.run_dir(from).join("checkpoint.bin").display()),
+            Some(from) => format!(
+                " --initial {}",
+                self.run_dir(from).join("checkpoint.bin").display()
+            ),
             None => String::new(),
         };
         format!(
@@ -415,19 +444,23 @@ impl Plan {
     /// The variant of the first study: the model the paper's figures and laws are drawn from. The other
     /// variants are compared with it (pipelines/sensitivity.toml); a pipeline without variants has only it.
     pub fn baseline_variant(&self) -> Option<&str> {
-        self.runs_of(RunKind::Study).next().and_then(|r| r.variant.as_deref())
+        self.runs_of(RunKind::Study)
+            .next()
+            .and_then(|r| r.variant.as_deref())
     }
 
     /// The study runs of the baseline variant.
     pub fn baseline_runs(&self) -> impl Iterator<Item = &PlannedRun> {
         let base = self.baseline_variant().map(str::to_string);
-        self.runs_of(RunKind::Study).filter(move |r| r.variant.as_deref() == base.as_deref())
+        self.runs_of(RunKind::Study)
+            .filter(move |r| r.variant.as_deref() == base.as_deref())
     }
 
     /// The study runs of other variants than the baseline.
     pub fn variant_runs(&self) -> impl Iterator<Item = &PlannedRun> {
         let base = self.baseline_variant().map(str::to_string);
-        self.runs_of(RunKind::Study).filter(move |r| r.variant.as_deref() != base.as_deref())
+        self.runs_of(RunKind::Study)
+            .filter(move |r| r.variant.as_deref() != base.as_deref())
     }
 }
 
@@ -446,7 +479,8 @@ fn scaled(v: f64, by: f64) -> String {
 
 /// Index of the species with a radius (the colloid) in a scene's text, for its `volume_fraction` key.
 fn colloid_index(text: &str, path: &Path) -> Result<usize> {
-    let doc: toml::Table = toml::from_str(text).with_context(|| format!("parsing {}", path.display()))?;
+    let doc: toml::Table =
+        toml::from_str(text).with_context(|| format!("parsing {}", path.display()))?;
     let species = doc
         .get("species")
         .and_then(|s| s.as_array())
@@ -454,7 +488,12 @@ fn colloid_index(text: &str, path: &Path) -> Result<usize> {
     species
         .iter()
         .position(|s| s.get("radius").is_some())
-        .with_context(|| format!("{}: a study scene needs a colloid species (one with a radius)", path.display()))
+        .with_context(|| {
+            format!(
+                "{}: a study scene needs a colloid species (one with a radius)",
+                path.display()
+            )
+        })
 }
 
 /// Writes `text` to `path` unless it already holds exactly that, so that make sees no change where there is none.
@@ -476,13 +515,9 @@ struct Expanded {
     text: String,
 }
 
-fn expand_scene(
-    base: &Path,
-    overrides: &[String],
-    name: &str,
-    pipeline: &Path,
-) -> Result<String> {
-    let text = std::fs::read_to_string(base).with_context(|| format!("reading {} (run {name})", base.display()))?;
+fn expand_scene(base: &Path, overrides: &[String], name: &str, pipeline: &Path) -> Result<String> {
+    let text = std::fs::read_to_string(base)
+        .with_context(|| format!("reading {} (run {name})", base.display()))?;
     let text = plugflow_sim::scene::apply_overrides(&text, base, overrides)?;
     // Validate now, so that a bad combination fails at plan time naming the run, not in the middle of make.
     plugflow_sim::Scene::from_toml(&text, base, &[]).with_context(|| {
@@ -497,12 +532,18 @@ fn expand_scene(
         "# Generated by `plugflow pipeline plan {}` for run {name}: {} with {}. Do not edit; edit the pipeline.\n{text}",
         pipeline.display(),
         base.display(),
-        if overrides.is_empty() { "no overrides".to_string() } else { overrides.join(", ") }
+        if overrides.is_empty() {
+            "no overrides".to_string()
+        } else {
+            overrides.join(", ")
+        }
     ))
 }
 
 fn set_overrides(set: &BTreeMap<String, toml::Value>) -> Vec<String> {
-    set.iter().map(|(k, v)| format!("{k}={}", toml_literal(v))).collect()
+    set.iter()
+        .map(|(k, v)| format!("{k}={}", toml_literal(v)))
+        .collect()
 }
 
 fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
@@ -510,8 +551,8 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
     let mut out: Vec<Expanded> = Vec::new();
     for study in &file.study {
         let base = root.join(&study.scene);
-        let base_text =
-            std::fs::read_to_string(&base).with_context(|| format!("reading {}", base.display()))?;
+        let base_text = std::fs::read_to_string(&base)
+            .with_context(|| format!("reading {}", base.display()))?;
         let colloid = colloid_index(&base_text, &base)?;
         ensure!(
             !study.walls.is_empty() && !study.phi.is_empty() && !study.force.is_empty(),
@@ -537,10 +578,12 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
             };
             for &phi in &study.phi {
                 for &force in &study.force {
-                    let mut name = format!("{walls}-p{}-f{}", scaled(phi, 100.0), scaled(force, 1000.0));
+                    let mut name =
+                        format!("{walls}-p{}-f{}", scaled(phi, 100.0), scaled(force, 1000.0));
                     if let Some(v) = &study.variant {
                         ensure!(
-                            !v.is_empty() && v.chars().all(|c| c.is_ascii_alphanumeric() || c == '-'),
+                            !v.is_empty()
+                                && v.chars().all(|c| c.is_ascii_alphanumeric() || c == '-'),
                             "{}: variant \"{v}\" must be letters, digits and '-' (it names run directories)",
                             pipeline.display()
                         );
@@ -581,7 +624,13 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
             let slug: String = integ
                 .name
                 .chars()
-                .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() {
+                        c.to_ascii_lowercase()
+                    } else {
+                        '-'
+                    }
+                })
                 .collect();
             if let Some(fluid) = &sa.fluid {
                 let base = root.join(&fluid.scene);
@@ -637,9 +686,11 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
                         .find(|e| e.run.name == from.name)
                         .map(|e| e.text.clone())
                         .unwrap_or_default();
-                    let text = plugflow_sim::scene::apply_overrides(&source_text, &base, &overrides)?;
-                    plugflow_sim::Scene::from_toml(&text, &base, &[])
-                        .with_context(|| format!("{}: run {name} is not a valid scene", pipeline.display()))?;
+                    let text =
+                        plugflow_sim::scene::apply_overrides(&source_text, &base, &overrides)?;
+                    plugflow_sim::Scene::from_toml(&text, &base, &[]).with_context(|| {
+                        format!("{}: run {name} is not a valid scene", pipeline.display())
+                    })?;
                     out.push(Expanded {
                         run: PlannedRun {
                             kind: RunKind::ScanSuspension,
@@ -658,10 +709,18 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
     let mut seen = std::collections::BTreeSet::new();
     for e in &out {
         if !seen.insert(e.run.name.clone()) {
-            bail!("{}: two runs are both named {} (studies of the same channel need different `variant`s)", pipeline.display(), e.run.name);
+            bail!(
+                "{}: two runs are both named {} (studies of the same channel need different `variant`s)",
+                pipeline.display(),
+                e.run.name
+            );
         }
     }
-    ensure!(!out.is_empty(), "{}: the pipeline has no runs", pipeline.display());
+    ensure!(
+        !out.is_empty(),
+        "{}: the pipeline has no runs",
+        pipeline.display()
+    );
     Ok(out)
 }
 
@@ -682,10 +741,15 @@ fn check_name(name: &str) -> Result<()> {
 
 /// Reads `pipeline`, writes the scenes, settings, plan and Makefile fragment under `data`, and returns the plan.
 pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<Plan> {
-    let text = std::fs::read_to_string(pipeline).with_context(|| format!("reading {}", pipeline.display()))?;
-    let file: PipelineFile =
-        toml::from_str(&text).with_context(|| format!("{}: not a valid pipeline", pipeline.display()))?;
-    ensure!(file.threads >= 1, "{}: threads must be at least 1", pipeline.display());
+    let text = std::fs::read_to_string(pipeline)
+        .with_context(|| format!("reading {}", pipeline.display()))?;
+    let file: PipelineFile = toml::from_str(&text)
+        .with_context(|| format!("{}: not a valid pipeline", pipeline.display()))?;
+    ensure!(
+        file.threads >= 1,
+        "{}: threads must be at least 1",
+        pipeline.display()
+    );
     check_name(name).with_context(|| format!("{}: the pipeline's name", pipeline.display()))?;
     let expanded = expand(&file, pipeline)?;
     for e in &expanded {
@@ -703,11 +767,18 @@ pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<
         threads: file.threads,
         analysis: file.analysis.clone(),
         report: file.report.clone(),
-        integrators: file.speed_accuracy.as_ref().map(|s| s.integrators.clone()).unwrap_or_default(),
+        integrators: file
+            .speed_accuracy
+            .as_ref()
+            .map(|s| s.integrators.clone())
+            .unwrap_or_default(),
         runs: expanded.iter().map(|e| e.run.clone()).collect(),
     };
     for e in &expanded {
-        write_if_changed(&data.join("scenes").join(format!("{}.toml", e.run.name)), &e.text)?;
+        write_if_changed(
+            &data.join("scenes").join(format!("{}.toml", e.run.name)),
+            &e.text,
+        )?;
     }
     write_if_changed(
         &data.join("settings").join("channel.args"),
@@ -722,7 +793,10 @@ pub fn plan(pipeline: &Path, name: &str, data: &Path, reports: &Path) -> Result<
             &(settings.args().join("\n") + "\n"),
         )?;
     }
-    write_if_changed(&plan.plan_file(), &(serde_json::to_string_pretty(&plan)? + "\n"))?;
+    write_if_changed(
+        &plan.plan_file(),
+        &(serde_json::to_string_pretty(&plan)? + "\n"),
+    )?;
     write_if_changed(&data.join("pipeline.mk"), &makefile(&plan))?;
     Ok(plan)
 }
@@ -752,7 +826,12 @@ fn makefile(plan: &Plan) -> String {
         .map(|r| r.source.clone())
         .chain([plan.source.clone()])
         .collect();
-    let _ = writeln!(mk, "{}: {}\n", plan.data.join("pipeline.mk").display(), paths(sources));
+    let _ = writeln!(
+        mk,
+        "{}: {}\n",
+        plan.data.join("pipeline.mk").display(),
+        paths(sources)
+    );
     let scene = |r: &PlannedRun| plan.scene_file(r);
     // The runs' targets, for `make submit` to ask which of them are stale.
     let targets: Vec<PathBuf> = plan.runs.iter().map(|r| plan.run_target(r)).collect();
@@ -762,7 +841,13 @@ fn makefile(plan: &Plan) -> String {
         let initial_dep = match &r.initial {
             Some(from) => {
                 let from_run = plan.runs.iter().find(|x| &x.name == from);
-                format!(" {}", from_run.map(|f| plan.run_target(f)).unwrap_or_default().display())
+                format!(
+                    " {}",
+                    from_run
+                        .map(|f| plan.run_target(f))
+                        .unwrap_or_default()
+                        .display()
+                )
             }
             None => String::new(),
         };
@@ -783,7 +868,12 @@ fn makefile(plan: &Plan) -> String {
     let settings = plan.data.join("settings").join("channel.args");
     let mut channels = Vec::new();
     // One `analyze channel` rule: the run's analysis into `out` with the options in `settings`.
-    let analysis_rule = |mk: &mut String, r: &PlannedRun, settings: &Path, out: &Path, label: &str| -> PathBuf {
+    let analysis_rule = |mk: &mut String,
+                         r: &PlannedRun,
+                         settings: &Path,
+                         out: &Path,
+                         label: &str|
+     -> PathBuf {
         let target = out.join("channel.json");
         let _ = writeln!(
             mk,
@@ -800,14 +890,29 @@ fn makefile(plan: &Plan) -> String {
         target
     };
     for r in plan.runs_of(RunKind::Study) {
-        channels.push(analysis_rule(&mut mk, r, &settings, &plan.analysis_dir(&r.name), &r.name));
+        channels.push(analysis_rule(
+            &mut mk,
+            r,
+            &settings,
+            &plan.analysis_dir(&r.name),
+            &r.name,
+        ));
     }
     let mut extras = Vec::new();
     for (name, _) in plan.analysis.extra() {
-        let settings = plan.data.join("settings").join(format!("channel-{name}.args"));
+        let settings = plan
+            .data
+            .join("settings")
+            .join(format!("channel-{name}.args"));
         for r in plan.runs_of(RunKind::Study) {
             let out = plan.analysis_dir(&r.name).join(&name);
-            extras.push(analysis_rule(&mut mk, r, &settings, &out, &format!("{} ({name})", r.name)));
+            extras.push(analysis_rule(
+                &mut mk,
+                r,
+                &settings,
+                &out,
+                &format!("{} ({name})", r.name),
+            ));
         }
     }
     let sweep = plan.sweep_dir().join("sweep.json");
@@ -900,21 +1005,41 @@ mod tests {
         )
         .expect("plan");
         let names: Vec<&str> = plan.runs.iter().map(|r| r.name.as_str()).collect();
-        assert!(names.contains(&"paper-planar-p60-f080") && names.contains(&"wall-dpd-planar-p60-f120"), "{names:?}");
+        assert!(
+            names.contains(&"paper-planar-p60-f080") && names.contains(&"wall-dpd-planar-p60-f120"),
+            "{names:?}"
+        );
         assert_eq!(plan.baseline_variant(), Some("paper"));
         let baseline: Vec<&str> = plan.baseline_runs().map(|r| r.name.as_str()).collect();
-        assert_eq!(baseline, ["paper-planar-p60-f080", "paper-planar-p60-f100", "paper-planar-p60-f120"]);
+        assert_eq!(
+            baseline,
+            [
+                "paper-planar-p60-f080",
+                "paper-planar-p60-f100",
+                "paper-planar-p60-f120"
+            ]
+        );
         assert_eq!(plan.variant_runs().count(), 6);
         // The variants' overrides are in their scenes; the re-analyses have their settings files and rules, and
         // the sweep reads the baseline only.
-        let scene = std::fs::read_to_string(dir.join("data/scenes/colloid-driven-planar-p60-f120.toml")).unwrap();
+        let scene =
+            std::fs::read_to_string(dir.join("data/scenes/colloid-driven-planar-p60-f120.toml"))
+                .unwrap();
         assert!(scene.contains("per = \"mass\""), "{scene}");
-        let stress = std::fs::read_to_string(dir.join("data/settings/channel-criterion-stress.args")).unwrap();
+        let stress =
+            std::fs::read_to_string(dir.join("data/settings/channel-criterion-stress.args"))
+                .unwrap();
         assert!(stress.contains("--criterion=stress"));
         let mk = std::fs::read_to_string(dir.join("data/pipeline.mk")).unwrap();
         assert!(mk.contains("analysis/wall-dpd-planar-p60-f120/common/channel.json:"));
-        let sweep_line = mk.lines().find(|l| l.contains("analyze sweep")).expect("a sweep rule");
-        assert!(sweep_line.contains("paper-planar-p60-f100") && !sweep_line.contains("wall-dpd"), "{sweep_line}");
+        let sweep_line = mk
+            .lines()
+            .find(|l| l.contains("analyze sweep"))
+            .expect("a sweep rule");
+        assert!(
+            sweep_line.contains("paper-planar-p60-f100") && !sweep_line.contains("wall-dpd"),
+            "{sweep_line}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -930,8 +1055,14 @@ mod tests {
             )
         };
         for (body, expected) in [
-            (format!("title = \"t\"\n{}{}", study(""), study("")), "two runs are both named planar-p60-f120"),
-            (format!("title = \"t\"\n{}", study("variant = \"a/b\"\n")), "must be letters, digits and '-'"),
+            (
+                format!("title = \"t\"\n{}{}", study(""), study("")),
+                "two runs are both named planar-p60-f120",
+            ),
+            (
+                format!("title = \"t\"\n{}", study("variant = \"a/b\"\n")),
+                "must be letters, digits and '-'",
+            ),
         ] {
             let file = dir.join("p.toml");
             std::fs::write(&file, body).unwrap();

@@ -48,7 +48,8 @@ pub struct ScanRow {
 }
 
 fn json(path: &Path) -> Result<serde_json::Value> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
@@ -61,9 +62,15 @@ fn reverse_poiseuille_viscosity(dir: &Path) -> Result<Measured> {
         .and_then(|b| b.get("g"))
         .and_then(|g| g.as_float())
         .context("the fluid scan scene needs a reverse-poiseuille body force with g")?;
-    let species = scene.get("species").and_then(|s| s.as_array()).context("no species")?;
+    let species = scene
+        .get("species")
+        .and_then(|s| s.as_array())
+        .context("no species")?;
     let s0 = &species[0];
-    let rho = s0.get("number_density").and_then(|v| v.as_float()).unwrap_or(3.0)
+    let rho = s0
+        .get("number_density")
+        .and_then(|v| v.as_float())
+        .unwrap_or(3.0)
         * s0.get("mass").and_then(|v| v.as_float()).unwrap_or(1.0);
     let ly = scene
         .get("box")
@@ -75,10 +82,20 @@ fn reverse_poiseuille_viscosity(dir: &Path) -> Result<Measured> {
     let text = std::fs::read_to_string(dir.join("profile.csv"))?;
     let mut rows: Vec<(f64, f64)> = Vec::new();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<&str> = lines.next().context("empty profile.csv")?.split(',').collect();
+    let header: Vec<&str> = lines
+        .next()
+        .context("empty profile.csv")?
+        .split(',')
+        .collect();
     let (iy, iv) = (
-        header.iter().position(|h| *h == "y").context("no y column")?,
-        header.iter().position(|h| *h == "vx").context("no vx column")?,
+        header
+            .iter()
+            .position(|h| *h == "y")
+            .context("no y column")?,
+        header
+            .iter()
+            .position(|h| *h == "vx")
+            .context("no vx column")?,
     );
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
@@ -87,14 +104,23 @@ fn reverse_poiseuille_viscosity(dir: &Path) -> Result<Measured> {
     let half = rows.len() / 2;
     let d = 0.5 * ly;
     let (q, u): (Vec<f64>, Vec<f64>) = (0..half)
-        .map(|k| (rows[k].0 * (d - rows[k].0), 0.5 * (rows[k].1 - rows[k + half].1)))
+        .map(|k| {
+            (
+                rows[k].0 * (d - rows[k].0),
+                0.5 * (rows[k].1 - rows[k + half].1),
+            )
+        })
         .unzip();
     let line = plugflow_analysis::fit::polynomial("reverse-Poiseuille profile", &q, &u, 1)?;
     let a = line.coefficients[1];
     let n = q.len() as f64;
     let mean_q = q.iter().sum::<f64>() / n;
     let sxx: f64 = q.iter().map(|x| (x - mean_q).powi(2)).sum();
-    let ss: f64 = q.iter().zip(&u).map(|(&x, &y)| (y - line.eval(x)).powi(2)).sum();
+    let ss: f64 = q
+        .iter()
+        .zip(&u)
+        .map(|(&x, &y)| (y - line.eval(x)).powi(2))
+        .sum();
     let a_err = (ss / (n - 2.0) / sxx).sqrt();
     let eta = rho * g / (2.0 * a);
     Ok(Measured {
@@ -122,7 +148,11 @@ fn plug_velocity(plan: &Plan, dir: &Path) -> Result<Measured> {
 fn row(plan: &Plan, r: &PlannedRun) -> Result<ScanRow> {
     let dir = plan.run_dir(&r.name);
     let outcome = std::fs::read_to_string(dir.join("outcome")).unwrap_or_default();
-    let system = if r.kind == RunKind::ScanFluid { "fluid" } else { "suspension" };
+    let system = if r.kind == RunKind::ScanFluid {
+        "fluid"
+    } else {
+        "suspension"
+    };
     let mut row = ScanRow {
         run: r.name.clone(),
         system: system.into(),
@@ -139,12 +169,17 @@ fn row(plan: &Plan, r: &PlannedRun) -> Result<ScanRow> {
     if outcome.trim() != "ok" {
         row.status = "failed".into();
         let error = std::fs::read_to_string(dir.join("error.txt")).unwrap_or_default();
-        row.reason = error.lines().rev().find(|l| !l.trim().is_empty()).map(str::to_string);
+        row.reason = error
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .map(str::to_string);
         return Ok(row);
     }
     let summary = json(&dir.join("summary.json"))?;
     let number = |k: &str| summary.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
-    row.cpu_seconds_per_tau = Some(number("wall_seconds") * number("threads") / (number("steps") * number("dt")));
+    row.cpu_seconds_per_tau =
+        Some(number("wall_seconds") * number("threads") / (number("steps") * number("dt")));
     if r.kind == RunKind::ScanFluid {
         let t = &summary["peculiar_temperature"];
         row.primary = Some(Measured {
@@ -188,7 +223,15 @@ pub fn table(plan: &Plan) -> Result<Vec<ScanRow>> {
     let plug_ref = reference(&rows, "suspension", |r| r.primary);
     for r in &mut rows {
         if r.system == "fluid" {
-            r.error = r.primary.map(|m| relative(m, Measured { value: 1.0, err: 0.0 }));
+            r.error = r.primary.map(|m| {
+                relative(
+                    m,
+                    Measured {
+                        value: 1.0,
+                        err: 0.0,
+                    },
+                )
+            });
             r.viscosity_error = r.viscosity.zip(eta_ref).map(|(m, e)| relative(m, e));
         } else {
             r.error = r.primary.zip(plug_ref).map(|(m, e)| relative(m, e));
@@ -202,7 +245,9 @@ pub fn verdict(r: &ScanRow) -> &'static str {
     if r.status != "ok" {
         return "failed";
     }
-    let bad = |m: Option<Measured>| m.is_some_and(|m| m.value.abs() > TOLERANCE && m.value.abs() > 2.0 * m.err);
+    let bad = |m: Option<Measured>| {
+        m.is_some_and(|m| m.value.abs() > TOLERANCE && m.value.abs() > 2.0 * m.err)
+    };
     if r.primary.is_none() {
         "no value"
     } else if bad(r.error) || bad(r.viscosity_error) {
@@ -212,7 +257,14 @@ pub fn verdict(r: &ScanRow) -> &'static str {
     }
 }
 
-fn cost_chart(plan: &Plan, rows: &[ScanRow], system: &str, pick: fn(&ScanRow) -> Option<Measured>, title: &str, y: &str) -> Chart {
+fn cost_chart(
+    plan: &Plan,
+    rows: &[ScanRow],
+    system: &str,
+    pick: fn(&ScanRow) -> Option<Measured>,
+    title: &str,
+    y: &str,
+) -> Chart {
     let mut chart = Chart::new(title, "cost / (CPU s per τ)", y);
     for (k, integ) in plan.integrators.iter().enumerate() {
         let mut sel: Vec<&ScanRow> = rows
@@ -222,12 +274,22 @@ fn cost_chart(plan: &Plan, rows: &[ScanRow], system: &str, pick: fn(&ScanRow) ->
         sel.sort_by(|a, b| a.dt.total_cmp(&b.dt));
         let (points, errors): (Vec<[f64; 2]>, Vec<f64>) = sel
             .iter()
-            .filter_map(|r| Some(([r.cpu_seconds_per_tau?, 100.0 * pick(r)?.value], 100.0 * pick(r)?.err)))
+            .filter_map(|r| {
+                Some((
+                    [r.cpu_seconds_per_tau?, 100.0 * pick(r)?.value],
+                    100.0 * pick(r)?.err,
+                ))
+            })
             .unzip();
         let dts: Vec<String> = sel.iter().map(|r| format!("{}", r.dt)).collect();
         chart.series.push(
-            Series::new(format!("{}, Δt = {}", integ.label(), dts.join(", ")), points, Style::LinePoints, k)
-                .with_errors(errors),
+            Series::new(
+                format!("{}, Δt = {}", integ.label(), dts.join(", ")),
+                points,
+                Style::LinePoints,
+                k,
+            )
+            .with_errors(errors),
         );
     }
     chart.legend = Legend::UpperRight;
@@ -240,17 +302,25 @@ fn stability_chart(plan: &Plan, rows: &[ScanRow]) -> Chart {
     let mut categories = Vec::new();
     for system in ["fluid", "suspension"] {
         for integ in &plan.integrators {
-            if rows.iter().any(|r| r.system == system && r.integrator == integ.name) {
+            if rows
+                .iter()
+                .any(|r| r.system == system && r.integrator == integ.name)
+            {
                 categories.push((system, integ.name.clone()));
             }
         }
     }
-    for (k, verdict_name) in ["accurate", "inaccurate", "failed", "no value"].into_iter().enumerate() {
+    for (k, verdict_name) in ["accurate", "inaccurate", "failed", "no value"]
+        .into_iter()
+        .enumerate()
+    {
         let points: Vec<[f64; 2]> = rows
             .iter()
             .filter(|r| verdict(r) == verdict_name)
             .filter_map(|r| {
-                let y = categories.iter().position(|(s, i)| *s == r.system && *i == r.integrator)?;
+                let y = categories
+                    .iter()
+                    .position(|(s, i)| *s == r.system && *i == r.integrator)?;
                 Some([r.dt, y as f64])
             })
             .collect();
@@ -261,16 +331,30 @@ fn stability_chart(plan: &Plan, rows: &[ScanRow]) -> Chart {
             chart.series.push(s);
         }
     }
-    chart.y_categories = categories.iter().map(|(s, i)| format!("{s}, {i}")).collect();
+    chart.y_categories = categories
+        .iter()
+        .map(|(s, i)| format!("{s}, {i}"))
+        .collect();
     chart.y_range = Some((-0.5, categories.len() as f64 - 0.5));
     let reasons: Vec<String> = rows
         .iter()
         .filter(|r| r.status == "failed")
-        .filter_map(|r| Some(format!("Δt = {} ({}, {}): {}", r.dt, r.system, r.integrator, shorten(r.reason.as_deref()?))))
+        .filter_map(|r| {
+            Some(format!(
+                "Δt = {} ({}, {}): {}",
+                r.dt,
+                r.system,
+                r.integrator,
+                shorten(r.reason.as_deref()?)
+            ))
+        })
         .take(2)
         .collect();
     chart.note = Some(if reasons.is_empty() {
-        format!("No run failed. Inaccurate: an error above {:.0} % and above 2σ.", 100.0 * TOLERANCE)
+        format!(
+            "No run failed. Inaccurate: an error above {:.0} % and above 2σ.",
+            100.0 * TOLERANCE
+        )
     } else {
         reasons.join(" | ")
     });
@@ -290,9 +374,30 @@ fn shorten(s: &str) -> String {
 pub fn chart(plan: &Plan, id: &str) -> Result<Chart> {
     let rows = table(plan)?;
     Ok(match id {
-        "speed-accuracy-kt" => cost_chart(plan, &rows, "fluid", |r| r.error, "Fluid temperature: cost against error", "(kT − 1)/1 / %"),
-        "speed-accuracy-viscosity" => cost_chart(plan, &rows, "fluid", |r| r.viscosity_error, "Fluid viscosity: cost against error (reference: smallest Δt)", "(η − η_ref)/η_ref / %"),
-        "speed-accuracy-plug" => cost_chart(plan, &rows, "suspension", |r| r.error, "Plug velocity: cost against error (reference: smallest Δt)", "(v_c − v_ref)/v_ref / %"),
+        "speed-accuracy-kt" => cost_chart(
+            plan,
+            &rows,
+            "fluid",
+            |r| r.error,
+            "Fluid temperature: cost against error",
+            "(kT − 1)/1 / %",
+        ),
+        "speed-accuracy-viscosity" => cost_chart(
+            plan,
+            &rows,
+            "fluid",
+            |r| r.viscosity_error,
+            "Fluid viscosity: cost against error (reference: smallest Δt)",
+            "(η − η_ref)/η_ref / %",
+        ),
+        "speed-accuracy-plug" => cost_chart(
+            plan,
+            &rows,
+            "suspension",
+            |r| r.error,
+            "Plug velocity: cost against error (reference: smallest Δt)",
+            "(v_c − v_ref)/v_ref / %",
+        ),
         "stability" => stability_chart(plan, &rows),
         other => anyhow::bail!("no speed-accuracy chart {other}"),
     })

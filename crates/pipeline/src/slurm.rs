@@ -53,7 +53,9 @@ fn repo_root() -> Result<PathBuf> {
 fn header(name: &str, directives: &[String], o: &SubmitOptions) -> String {
     let mut s = format!("#!/bin/bash\n#SBATCH --job-name={name}\n");
     let chosen = [("partition", &o.partition), ("account", &o.account)];
-    let extra = chosen.iter().filter_map(|(k, v)| v.as_ref().map(|v| format!("--{k}={v}")));
+    let extra = chosen
+        .iter()
+        .filter_map(|(k, v)| v.as_ref().map(|v| format!("--{k}={v}")));
     for d in directives.iter().cloned().chain(extra) {
         let _ = writeln!(s, "#SBATCH {d}");
     }
@@ -125,7 +127,12 @@ case "$SLURM_ARRAY_TASK_ID" in
     for (k, r) in runs.iter().enumerate() {
         let runner = format!("plugflow_run {} \"$BIN\"", plan.run_dir(&r.name).display());
         let command = plan.simulate_command(r, &runner);
-        let _ = writeln!(s, "{k}) echo 'simulate {}'; {} ;;", r.name, plan.run_recipe(r, &command));
+        let _ = writeln!(
+            s,
+            "{k}) echo 'simulate {}'; {} ;;",
+            r.name,
+            plan.run_recipe(r, &command)
+        );
     }
     s += "*) echo \"no task $SLURM_ARRAY_TASK_ID\" >&2; exit 2 ;;\nesac\n";
     Ok(s)
@@ -170,8 +177,17 @@ fn sbatch(script: &Path, dry_run: bool) -> Result<String> {
         script.display(),
         String::from_utf8_lossy(&out.stderr).trim()
     );
-    let id = String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or_default().to_string();
-    ensure!(!id.is_empty(), "sbatch {} printed no job id", script.display());
+    let id = String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .split(';')
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    ensure!(
+        !id.is_empty(),
+        "sbatch {} printed no job id",
+        script.display()
+    );
     Ok(id)
 }
 
@@ -179,26 +195,45 @@ fn sbatch(script: &Path, dry_run: bool) -> Result<String> {
 /// `make` is the make command line that, run in the repository, makes this pipeline's report.
 pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> Result<()> {
     for name in stale {
-        ensure!(plan.runs.iter().any(|r| &r.name == name), "{name} is not a run of pipeline {}", plan.name);
+        ensure!(
+            plan.runs.iter().any(|r| &r.name == name),
+            "{name} is not a run of pipeline {}",
+            plan.name
+        );
     }
     let dir = plan.data.join("slurm");
-    std::fs::create_dir_all(dir.join("logs")).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating {}", dir.display()))?;
     let bin = std::env::current_exe().context("locating the plugflow binary")?;
-    let chosen: Vec<&PlannedRun> = plan.runs.iter().filter(|r| stale.contains(&r.name)).collect();
+    let chosen: Vec<&PlannedRun> = plan
+        .runs
+        .iter()
+        .filter(|r| stale.contains(&r.name))
+        .collect();
     // Runs that start from another run's checkpoint go in a second array, after the first.
-    let (first, second): (Vec<&PlannedRun>, Vec<&PlannedRun>) =
-        chosen.iter().partition(|r| r.initial.as_ref().is_none_or(|from| !stale.contains(from)));
+    let (first, second): (Vec<&PlannedRun>, Vec<&PlannedRun>) = chosen
+        .iter()
+        .partition(|r| r.initial.as_ref().is_none_or(|from| !stale.contains(from)));
     let mut jobs: Vec<String> = Vec::new();
     let mut summary = Vec::new();
     for (k, runs) in [first, second].into_iter().enumerate() {
         if runs.is_empty() {
             continue;
         }
-        let cost = runs.iter().map(|r| particle_steps(plan, r)).collect::<Result<Vec<f64>>>()?;
+        let cost = runs
+            .iter()
+            .map(|r| particle_steps(plan, r))
+            .collect::<Result<Vec<f64>>>()?;
         let longest = cost.iter().copied().fold(0.0, f64::max);
-        let limit = o.time_limit.unwrap_or_else(|| minutes(longest, plan.threads, o.warning));
+        let limit = o
+            .time_limit
+            .unwrap_or_else(|| minutes(longest, plan.threads, o.warning));
         // The second array starts from the first's checkpoints.
-        let after = if k == 1 && !o.dry_run { jobs.clone() } else { Vec::new() };
+        let after = if k == 1 && !o.dry_run {
+            jobs.clone()
+        } else {
+            Vec::new()
+        };
         let script = array_script(plan, &runs, limit, &after, o, &bin)?;
         let path = dir.join(format!("runs-{}.sh", k + 1));
         plugflow_run::rundir::write_atomic(&path, script.as_bytes())?;
@@ -207,7 +242,11 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
             "{} runs as job array {id} ({limit} min a task; the longest {:.2e} particle-steps){}",
             runs.len(),
             longest,
-            if k == 1 { ", after the runs they start from" } else { "" }
+            if k == 1 {
+                ", after the runs they start from"
+            } else {
+                ""
+            }
         ));
         jobs.push(id);
     }
@@ -219,10 +258,16 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
         let record = serde_json::json!({
             "arrays": jobs, "report": report, "runs": stale, "submitted": plugflow_schema::manifest::now()
         });
-        plugflow_run::rundir::write_atomic(&dir.join("jobs.json"), serde_json::to_string_pretty(&record)?.as_bytes())?;
+        plugflow_run::rundir::write_atomic(
+            &dir.join("jobs.json"),
+            serde_json::to_string_pretty(&record)?.as_bytes(),
+        )?;
     }
     if summary.is_empty() {
-        eprintln!("every run of {} is up to date; submitted the report as job {report}", plan.name);
+        eprintln!(
+            "every run of {} is up to date; submitted the report as job {report}",
+            plan.name
+        );
     } else {
         eprintln!(
             "submitted {}; the analyses, figures and report as job {report} after them (scripts and logs in {})",
@@ -237,38 +282,74 @@ pub fn submit(plan: &Plan, stale: &[String], o: &SubmitOptions, make: &str) -> R
 /// What a run directory says about its run.
 pub fn run_state(plan: &Plan, r: &PlannedRun) -> (String, String) {
     let dir = plan.run_dir(&r.name);
-    let steps = plugflow_sim::Scene::load(&plan.scene_file(r), &[]).map(|s| s.steps).unwrap_or(0);
+    let steps = plugflow_sim::Scene::load(&plan.scene_file(r), &[])
+        .map(|s| s.steps)
+        .unwrap_or(0);
     // The step of the last complete row of thermo.csv (a run being written may have torn its last line).
     let last_step = || {
         let text = std::fs::read_to_string(dir.join("thermo.csv")).ok()?;
         let complete = &text[..text.rfind('\n')?];
-        complete.lines().last()?.split(',').next()?.parse::<u64>().ok()
+        complete
+            .lines()
+            .last()?
+            .split(',')
+            .next()?
+            .parse::<u64>()
+            .ok()
     };
     let progress = |step: Option<u64>| match step {
-        Some(s) if steps > 0 => format!("step {s} of {steps} ({:.0} %)", 100.0 * s as f64 / steps as f64),
+        Some(s) if steps > 0 => format!(
+            "step {s} of {steps} ({:.0} %)",
+            100.0 * s as f64 / steps as f64
+        ),
         Some(s) => format!("step {s}"),
         None => String::new(),
     };
     if let Some(holder) = plugflow_run::rundir::holder(&dir) {
-        return ("running".into(), format!("{}; {holder}", progress(last_step())));
+        return (
+            "running".into(),
+            format!("{}; {holder}", progress(last_step())),
+        );
     }
     let outcome = std::fs::read_to_string(dir.join("outcome")).unwrap_or_default();
     if let Ok(error) = std::fs::read_to_string(dir.join("error.txt")) {
         let first = error.lines().next().unwrap_or_default().to_string();
-        let state = if outcome.trim() == "failed" { "failed (a scan point)" } else { "failed" };
+        let state = if outcome.trim() == "failed" {
+            "failed (a scan point)"
+        } else {
+            "failed"
+        };
         return (state.into(), first);
     }
     if dir.join("summary.json").exists() {
         return ("done".into(), progress(Some(steps)));
     }
     if dir.join("checkpoint.bin").exists() {
-        let at = plugflow_sim::checkpoint::read(&dir.join("checkpoint.bin")).ok().map(|(h, _)| h.step);
-        return ("stopped".into(), format!("at the checkpoint of {} (plugflow resume continues it)", progress(at)));
+        let at = plugflow_sim::checkpoint::read(&dir.join("checkpoint.bin"))
+            .ok()
+            .map(|(h, _)| h.step);
+        return (
+            "stopped".into(),
+            format!(
+                "at the checkpoint of {} (plugflow resume continues it)",
+                progress(at)
+            ),
+        );
     }
     let queued = plan.data.join("slurm").join("jobs.json");
-    match std::fs::read_to_string(&queued).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) {
-        Some(j) if j["runs"].as_array().is_some_and(|a| a.iter().any(|n| n == r.name.as_str())) => {
-            ("queued".into(), format!("in SLURM job array {}", j["arrays"]))
+    match std::fs::read_to_string(&queued)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    {
+        Some(j)
+            if j["runs"]
+                .as_array()
+                .is_some_and(|a| a.iter().any(|n| n == r.name.as_str())) =>
+        {
+            (
+                "queued".into(),
+                format!("in SLURM job array {}", j["arrays"]),
+            )
         }
         _ => ("not started".into(), String::new()),
     }
@@ -276,7 +357,13 @@ pub fn run_state(plan: &Plan, r: &PlannedRun) -> (String, String) {
 
 /// Prints the state of every run of `plan`.
 pub fn status(plan: &Plan) -> Result<()> {
-    let width = plan.runs.iter().map(|r| r.name.len()).max().unwrap_or(3).max(3);
+    let width = plan
+        .runs
+        .iter()
+        .map(|r| r.name.len())
+        .max()
+        .unwrap_or(3)
+        .max(3);
     println!("{:width$}  {:20}  detail", "run", "state");
     let mut counts = std::collections::BTreeMap::new();
     for r in &plan.runs {

@@ -18,7 +18,6 @@ use plugflow_report::{Chart, Legend, Series, Style, paper};
 use crate::format::{f, json, pm};
 use crate::pipeline::{Plan, PlannedRun, RunKind};
 
-
 /// One analysis of a run, if it exists.
 fn channel(plan: &Plan, run: &PlannedRun, sub: Option<&str>) -> Option<Channel> {
     let dir = plan.analysis_dir(&run.name);
@@ -32,7 +31,10 @@ pub fn steady_flag(c: &Channel) -> String {
     match &c.steady {
         Some(s) if s.steady => String::new(),
         Some(s) => match &s.plug {
-            Some(p) => format!(" [NOT STEADY: plug drifts {:+.1} % across its window]", 100.0 * p.window.drift),
+            Some(p) => format!(
+                " [NOT STEADY: plug drifts {:+.1} % across its window]",
+                100.0 * p.window.drift
+            ),
             None => " [steady state not tested]".into(),
         },
         None => String::new(),
@@ -149,10 +151,20 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
         rows.push(vec![
             r.name.clone(),
             format!("{} – {}", f(s.start, 0), f(s.end, 0)),
-            if s.steady { "yes".into() } else { format!("NO (drift {:+.1} %)", 100.0 * plug.window.drift) },
+            if s.steady {
+                "yes".into()
+            } else {
+                format!("NO (drift {:+.1} %)", 100.0 * plug.window.drift)
+            },
             pm(plug.window.mean, plug.window.mean_err, 3),
-            format!("{} (bound {})", f(100.0 * plug.window.drift, 2), f(100.0 * plug.window.drift_bound, 2)),
-            s.wall_stress.as_ref().map_or("—".into(), |w| format!("{} / {}", f(w.window.mean, 3), f(s.force_balance, 3))),
+            format!(
+                "{} (bound {})",
+                f(100.0 * plug.window.drift, 2),
+                f(100.0 * plug.window.drift_bound, 2)
+            ),
+            s.wall_stress.as_ref().map_or("—".into(), |w| {
+                format!("{} / {}", f(w.window.mean, 3), f(s.force_balance, 3))
+            }),
             f(o.pairs_per_frame, 1),
             f(o.per_colloid, 2),
             f(o.deepest, 3),
@@ -170,13 +182,21 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
                         .get("mean")?
                         .as_f64()
                 };
-                format!("{} / {}", kt("fluid").map_or("—".into(), |v| f(v, 3)), kt("colloid").map_or("—".into(), |v| f(v, 3)))
+                format!(
+                    "{} / {}",
+                    kt("fluid").map_or("—".into(), |v| f(v, 3)),
+                    kt("colloid").map_or("—".into(), |v| f(v, 3))
+                )
             },
             get("wall_seconds").map_or("—".into(), |v| f(v, 0)),
             get("particle_steps_per_second").map_or("—".into(), |v| format!("{v:.3e}")),
         ]);
     }
-    let mean_rate = if rates.is_empty() { f64::NAN } else { rates.iter().sum::<f64>() / rates.len() as f64 };
+    let mean_rate = if rates.is_empty() {
+        f64::NAN
+    } else {
+        rates.iter().sum::<f64>() / rates.len() as f64
+    };
     // The paper's whole study: 33 channel runs of ≈ 10 000 particles, 2 000 τ at Δt = 0.005 (pipelines/paper.toml).
     let study_particle_steps = 33.0 * 10_050.0 * 400_000.0;
     out.push(Section {
@@ -221,13 +241,26 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
     let mut t2 = Vec::new();
     let mut nearest = Vec::new();
     for r in &series {
-        let Some(c) = channel(plan, r, None) else { continue };
-        let Some(row) = paper::TABLE_II_FORCES.iter().position(|x| (x - c.f_d).abs() < 1e-6) else { continue };
+        let Some(c) = channel(plan, r, None) else {
+            continue;
+        };
+        let Some(row) = paper::TABLE_II_FORCES
+            .iter()
+            .position(|x| (x - c.f_d).abs() < 1e-6)
+        else {
+            continue;
+        };
         let published = paper::TABLE_II_PLUG_VELOCITY[row][0];
         let flag = steady_flag(&c);
-        let (v, e) = c.plug.as_ref().map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
+        let (v, e) = c
+            .plug
+            .as_ref()
+            .map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
         let bins = table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok();
-        let readings = bins.as_ref().and_then(TauYyReadings::from_bins).unwrap_or_default();
+        let readings = bins
+            .as_ref()
+            .and_then(TauYyReadings::from_bins)
+            .unwrap_or_default();
         let (name, value) = readings.nearest(-paper::TABLE_II_TAU_YY[row][0]);
         nearest.push(format!("F_D = {}: {name} ({})", f(c.f_d, 2), f(value, 2)));
         t2.push(vec![
@@ -236,7 +269,9 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
             format!("{}{flag}", pm(v, e, 2)),
             f(published / v, 2),
             f(c.slip, 2),
-            c.layer.as_ref().map_or("—".into(), |l| pm(l.thickness_over_sigma, l.thickness_err / 1.25, 2)),
+            c.layer.as_ref().map_or("—".into(), |l| {
+                pm(l.thickness_over_sigma, l.thickness_err / 1.25, 2)
+            }),
             f(paper::TABLE_II_TAU_YY[row][0], 1),
             f(readings.total.abs(), 2),
             f(readings.configurational.abs(), 2),
@@ -279,11 +314,19 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
     // Sensitivity over the common window.
     let at: Vec<&PlannedRun> = plan
         .runs_of(RunKind::Study)
-        .filter(|r| r.force.is_some_and(|x| (x - force).abs() < 1e-9) && r.phi.is_some_and(|x| (x - phi).abs() < 1e-9))
+        .filter(|r| {
+            r.force.is_some_and(|x| (x - force).abs() < 1e-9)
+                && r.phi.is_some_and(|x| (x - phi).abs() < 1e-9)
+        })
         .filter(|r| r.is_planar())
         .collect();
-    let common: Vec<(&PlannedRun, Channel)> = at.iter().filter_map(|r| Some((*r, channel(plan, r, Some("common"))?))).collect();
-    let base = common.iter().find(|(r, _)| r.variant.as_deref() == plan.baseline_variant());
+    let common: Vec<(&PlannedRun, Channel)> = at
+        .iter()
+        .filter_map(|r| Some((*r, channel(plan, r, Some("common"))?)))
+        .collect();
+    let base = common
+        .iter()
+        .find(|(r, _)| r.variant.as_deref() == plan.baseline_variant());
     if let (Some((_, b)), true) = (base, common.len() > 1) {
         let bp = b.plug.as_ref();
         let (bv, be) = bp.map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
@@ -295,13 +338,25 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
             .and_then(|(_, c)| c.plug.as_ref())
             .map(|p| difference(p.velocity, p.velocity_err, bv, be));
         for (r, c) in &common {
-            let (v, e) = c.plug.as_ref().map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
+            let (v, e) = c
+                .plug
+                .as_ref()
+                .map_or((f64::NAN, f64::NAN), |p| (p.velocity, p.velocity_err));
             let d = difference(v, e, bv, be);
             if v.is_finite() && fastest.as_ref().is_none_or(|f| v > f.1) {
                 fastest = Some((variant_label(r), v));
             }
-            let bins = table::read_columns(&plan.analysis_dir(&r.name).join("common").join("bins.parquet")).ok();
-            let readings = bins.as_ref().and_then(TauYyReadings::from_bins).unwrap_or_default();
+            let bins = table::read_columns(
+                &plan
+                    .analysis_dir(&r.name)
+                    .join("common")
+                    .join("bins.parquet"),
+            )
+            .ok();
+            let readings = bins
+                .as_ref()
+                .and_then(TauYyReadings::from_bins)
+                .unwrap_or_default();
             rows.push(vec![
                 variant_label(r),
                 format!("{} – {}", f(c.window.0, 0), f(c.window.1, 0)),
@@ -309,7 +364,9 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
                 format!("{} % ({} σ)", f(100.0 * d.relative, 1), f(d.sigmas, 1)),
                 f(paper::TABLE_II_PLUG_VELOCITY[2][0] / v, 2),
                 f(c.slip, 2),
-                c.layer.as_ref().map_or("—".into(), |l| pm(l.thickness_over_sigma, l.thickness_err / 1.25, 2)),
+                c.layer.as_ref().map_or("—".into(), |l| {
+                    pm(l.thickness_over_sigma, l.thickness_err / 1.25, 2)
+                }),
                 f(readings.total, 2),
                 f(readings.colloid_classes, 2),
             ]);
@@ -376,15 +433,33 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
 
     // Table I per criterion, with the re-analysis time.
     let mut rows = Vec::new();
-    let criteria: Vec<(String, Option<String>)> = std::iter::once((plan.analysis.criterion.clone(), None))
-        .chain(plan.analysis.criteria.iter().map(|c| (c.clone(), Some(format!("criterion-{c}")))))
-        .chain(plan.analysis.kinetic_frames.iter().map(|k| (format!("{} ({k} frame)", plan.analysis.criterion), Some(format!("kinetic-{k}")))))
-        .collect();
+    let criteria: Vec<(String, Option<String>)> =
+        std::iter::once((plan.analysis.criterion.clone(), None))
+            .chain(
+                plan.analysis
+                    .criteria
+                    .iter()
+                    .map(|c| (c.clone(), Some(format!("criterion-{c}")))),
+            )
+            .chain(plan.analysis.kinetic_frames.iter().map(|k| {
+                (
+                    format!("{} ({k} frame)", plan.analysis.criterion),
+                    Some(format!("kinetic-{k}")),
+                )
+            }))
+            .collect();
     for (label, sub) in &criteria {
-        let chans: Vec<Channel> = series.iter().filter_map(|r| channel(plan, r, sub.as_deref())).collect();
+        let chans: Vec<Channel> = series
+            .iter()
+            .filter_map(|r| channel(plan, r, sub.as_deref()))
+            .collect();
         let points: Vec<(f64, f64, f64)> = chans
             .iter()
-            .filter_map(|c| c.layer.as_ref().map(|l| (l.yield_tau_xy, l.yield_tau_xx, l.yield_tau_yy)))
+            .filter_map(|c| {
+                c.layer
+                    .as_ref()
+                    .map(|l| (l.yield_tau_xy, l.yield_tau_xx, l.yield_tau_yy))
+            })
             .collect();
         let seconds: f64 = series
             .iter()
@@ -401,10 +476,23 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
             label.clone(),
             format!("{} of {}", points.len(), chans.len()),
             quad.map_or("fewer than 3 yield points".into(), |q| {
-                format!("τ_xx = {} τ_xy² + {} τ_xy + {}", f(q.coefficients[2], 1), f(q.coefficients[1], 1), f(q.coefficients[0], 1))
+                format!(
+                    "τ_xx = {} τ_xy² + {} τ_xy + {}",
+                    f(q.coefficients[2], 1),
+                    f(q.coefficients[1], 1),
+                    f(q.coefficients[0], 1)
+                )
             }),
-            if tyy.is_empty() { "—".into() } else { f(tyy.iter().sum::<f64>() / tyy.len() as f64, 2) },
-            points.iter().map(|p| format!("({}, {})", f(p.0, 3), f(p.1, 2))).collect::<Vec<_>>().join(" "),
+            if tyy.is_empty() {
+                "—".into()
+            } else {
+                f(tyy.iter().sum::<f64>() / tyy.len() as f64, 2)
+            },
+            points
+                .iter()
+                .map(|p| format!("({}, {})", f(p.0, 3), f(p.1, 2)))
+                .collect::<Vec<_>>()
+                .join(" "),
             f(seconds, 2),
         ]);
     }
@@ -444,22 +532,42 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
 pub fn chart(plan: &Plan, id: &str) -> Result<Chart> {
     match id {
         "steady-series" => {
-            let mut chart = Chart::new("Plug velocity against time, with the steady window", "time / τ", "plug velocity / (r_c/τ)");
+            let mut chart = Chart::new(
+                "Plug velocity against time, with the steady window",
+                "time / τ",
+                "plug velocity / (r_c/τ)",
+            );
             for (k, (r, c)) in steady_runs(plan).into_iter().enumerate() {
                 let cols = table::read_columns(&plan.analysis_dir(&r.name).join("series.parquet"))
                     .with_context(|| format!("series of {}", r.name))?;
                 let (t, v) = (&cols["time"], &cols["plug_velocity"]);
-                chart.series.push(Series::new(r.name.clone(), t.iter().zip(v).map(|(&t, &v)| [t, v]).collect(), Style::Line, k));
+                chart.series.push(Series::new(
+                    r.name.clone(),
+                    t.iter().zip(v).map(|(&t, &v)| [t, v]).collect(),
+                    Style::Line,
+                    k,
+                ));
                 let s = c.steady.as_ref().expect("filtered");
                 let w = &s.plug.as_ref().expect("filtered").window;
-                chart.series.push(Series::new("", vec![[s.start, w.mean]], Style::Points, k));
-                chart.series.push(Series::new("", vec![[s.start, w.mean], [s.end, w.mean]], Style::Dashed, k));
+                chart
+                    .series
+                    .push(Series::new("", vec![[s.start, w.mean]], Style::Points, k));
+                chart.series.push(Series::new(
+                    "",
+                    vec![[s.start, w.mean], [s.end, w.mean]],
+                    Style::Dashed,
+                    k,
+                ));
             }
             chart.legend = Legend::LowerRight;
             Ok(chart)
         }
         "layer-force" => {
-            let mut chart = Chart::new("Shear-layer thickness against the driving force", "F_D / (kT/r_c)", "b / σ_c");
+            let mut chart = Chart::new(
+                "Shear-layer thickness against the driving force",
+                "F_D / (kT/r_c)",
+                "b / σ_c",
+            );
             let (mut points, mut errors) = (Vec::new(), Vec::new());
             for r in series_runs(plan) {
                 if let Some(l) = channel(plan, r, None).and_then(|c| c.layer) {
@@ -468,18 +576,44 @@ pub fn chart(plan: &Plan, id: &str) -> Result<Chart> {
                 }
             }
             let (lo, hi) = crate::figures::span(&points.iter().map(|p| p[0]).collect::<Vec<_>>());
-            chart.series.push(Series::new("this work (Eq. 10, factor 0.95)", points, Style::Points, 0).with_errors(errors));
+            chart.series.push(
+                Series::new("this work (Eq. 10, factor 0.95)", points, Style::Points, 0)
+                    .with_errors(errors),
+            );
             if lo <= hi {
-                chart.series.push(Series::new("paper: ≈ 14 at every F_D", vec![[lo, paper::LAYER_THICKNESS_60], [hi, paper::LAYER_THICKNESS_60]], Style::Dashed, 1));
+                chart.series.push(Series::new(
+                    "paper: ≈ 14 at every F_D",
+                    vec![
+                        [lo, paper::LAYER_THICKNESS_60],
+                        [hi, paper::LAYER_THICKNESS_60],
+                    ],
+                    Style::Dashed,
+                    1,
+                ));
             }
             Ok(chart)
         }
         "yield-criteria" => {
-            let mut chart = Chart::new("Yield points under each criterion", "τ_xy / (kT/r_c³)", "τ_xx / (kT/r_c³)");
-            let subs: Vec<(String, Option<String>)> = std::iter::once((plan.analysis.criterion.clone(), None))
-                .chain(plan.analysis.criteria.iter().map(|c| (c.clone(), Some(format!("criterion-{c}")))))
-                .chain(plan.analysis.kinetic_frames.iter().map(|k| (format!("{} ({k})", plan.analysis.criterion), Some(format!("kinetic-{k}")))))
-                .collect();
+            let mut chart = Chart::new(
+                "Yield points under each criterion",
+                "τ_xy / (kT/r_c³)",
+                "τ_xx / (kT/r_c³)",
+            );
+            let subs: Vec<(String, Option<String>)> =
+                std::iter::once((plan.analysis.criterion.clone(), None))
+                    .chain(
+                        plan.analysis
+                            .criteria
+                            .iter()
+                            .map(|c| (c.clone(), Some(format!("criterion-{c}")))),
+                    )
+                    .chain(plan.analysis.kinetic_frames.iter().map(|k| {
+                        (
+                            format!("{} ({k})", plan.analysis.criterion),
+                            Some(format!("kinetic-{k}")),
+                        )
+                    }))
+                    .collect();
             for (k, (label, sub)) in subs.iter().enumerate() {
                 let points: Vec<[f64; 2]> = series_runs(plan)
                     .iter()
@@ -489,27 +623,54 @@ pub fn chart(plan: &Plan, id: &str) -> Result<Chart> {
                 let (x, y): (Vec<f64>, Vec<f64>) = points.iter().map(|p| (p[0], p[1])).unzip();
                 if let Ok(q) = plugflow_analysis::fit::polynomial("yield surface", &x, &y, 2) {
                     let (lo, hi) = crate::figures::span(&x);
-                    let curve = (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|x| [x, q.eval(x)]).collect();
+                    let curve = (0..=40)
+                        .map(|i| lo + (hi - lo) * i as f64 / 40.0)
+                        .map(|x| [x, q.eval(x)])
+                        .collect();
                     chart.series.push(Series::new("", curve, Style::Dashed, k));
                 }
-                chart.series.push(Series::new(label.clone(), points, Style::Points, k));
+                chart
+                    .series
+                    .push(Series::new(label.clone(), points, Style::Points, k));
             }
             Ok(chart)
         }
         "sensitivity" => {
             let force = plan.report.force.unwrap_or(0.12);
-            let mut chart = Chart::new(format!("Plug velocity of each modelling variant, F_D = {force}"), "plug velocity v_c / (r_c/τ)", "variant");
+            let mut chart = Chart::new(
+                format!("Plug velocity of each modelling variant, F_D = {force}"),
+                "plug velocity v_c / (r_c/τ)",
+                "variant",
+            );
             let mut k = 0;
-            for r in plan.runs_of(RunKind::Study).filter(|r| r.force.is_some_and(|x| (x - force).abs() < 1e-9) && r.is_planar()) {
-                let Some(p) = channel(plan, r, Some("common")).and_then(|c| c.plug) else { continue };
+            for r in plan
+                .runs_of(RunKind::Study)
+                .filter(|r| r.force.is_some_and(|x| (x - force).abs() < 1e-9) && r.is_planar())
+            {
+                let Some(p) = channel(plan, r, Some("common")).and_then(|c| c.plug) else {
+                    continue;
+                };
                 let y = k as f64;
-                chart.series.push(Series::new("", vec![[p.velocity, y]], Style::Points, 0));
-                chart.series.push(Series::new("", vec![[p.velocity - p.velocity_err, y], [p.velocity + p.velocity_err, y]], Style::Line, 0));
+                chart
+                    .series
+                    .push(Series::new("", vec![[p.velocity, y]], Style::Points, 0));
+                chart.series.push(Series::new(
+                    "",
+                    vec![
+                        [p.velocity - p.velocity_err, y],
+                        [p.velocity + p.velocity_err, y],
+                    ],
+                    Style::Line,
+                    0,
+                ));
                 chart.y_categories.push(variant_label(r));
                 k += 1;
             }
             chart.vlines.push(paper::TABLE_II_PLUG_VELOCITY[2][0]);
-            chart.note = Some(format!("Vertical line: the paper's {} (Table II, plane).", paper::TABLE_II_PLUG_VELOCITY[2][0]));
+            chart.note = Some(format!(
+                "Vertical line: the paper's {} (Table II, plane).",
+                paper::TABLE_II_PLUG_VELOCITY[2][0]
+            ));
             Ok(chart)
         }
         other => anyhow::bail!("no figure {other} in the paper-scale set"),

@@ -23,7 +23,8 @@ type Row = BTreeMap<String, String>;
 
 /// The rows of a CSV file with a header (fields may be double-quoted).
 fn read_csv(path: &Path) -> Result<Vec<Row>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let split = |line: &str| -> Vec<String> {
         let (mut out, mut field, mut quoted) = (Vec::new(), String::new(), false);
         for c in line.chars() {
@@ -38,7 +39,10 @@ fn read_csv(path: &Path) -> Result<Vec<Row>> {
     };
     let mut lines = text.lines();
     let header = split(lines.next().unwrap_or_default());
-    Ok(lines.filter(|l| !l.is_empty()).map(|l| header.iter().cloned().zip(split(l)).collect()).collect())
+    Ok(lines
+        .filter(|l| !l.is_empty())
+        .map(|l| header.iter().cloned().zip(split(l)).collect())
+        .collect())
 }
 
 fn num(r: &Row, k: &str) -> Option<f64> {
@@ -67,14 +71,21 @@ fn reference(rows: &[Row]) -> Option<&Row> {
     let first = integrators(rows).into_iter().next()?;
     rows.iter()
         .filter(|r| ok(r) && r.get("integrator") == Some(&first))
-        .min_by(|a, b| num(a, "dt").unwrap_or(f64::MAX).total_cmp(&num(b, "dt").unwrap_or(f64::MAX)))
+        .min_by(|a, b| {
+            num(a, "dt")
+                .unwrap_or(f64::MAX)
+                .total_cmp(&num(b, "dt").unwrap_or(f64::MAX))
+        })
 }
 
 /// (x − x_ref)/x_ref and its error.
 fn relative(r: &Row, base: &Row, k: &str) -> Option<(f64, f64)> {
     let (v, b) = (num(r, k)?, num(base, k)?);
     let e = |row: &Row| num(row, &format!("{k}_err")).unwrap_or(0.0);
-    Some(((v - b) / b, ((e(r) / b).powi(2) + (v * e(base) / (b * b)).powi(2)).sqrt()))
+    Some((
+        (v - b) / b,
+        ((e(r) / b).powi(2) + (v * e(base) / (b * b)).powi(2)).sqrt(),
+    ))
 }
 
 struct Tables {
@@ -88,21 +99,41 @@ fn tables() -> Option<Tables> {
     let fluid = read_csv(&dir.join("fluid.csv")).ok()?;
     let suspension = read_csv(&dir.join("suspension.csv")).unwrap_or_default();
     let mut lammps = Vec::new();
-    for (file, name) in [("lammps-fluid.json", "LAMMPS fix nve"), ("lammps-shardlow.json", "LAMMPS fix shardlow")] {
-        let Ok(text) = std::fs::read_to_string(Path::new("data/reference").join(file)) else { continue };
-        let Ok(json) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+    for (file, name) in [
+        ("lammps-fluid.json", "LAMMPS fix nve"),
+        ("lammps-shardlow.json", "LAMMPS fix shardlow"),
+    ] {
+        let Ok(text) = std::fs::read_to_string(Path::new("data/reference").join(file)) else {
+            continue;
+        };
+        let Ok(json) = serde_json::from_str::<serde_json::Value>(&text) else {
+            continue;
+        };
         for run in json["runs"].as_array().into_iter().flatten() {
             let g = |k: &str| run[k].as_f64().unwrap_or(f64::NAN);
-            lammps.push((name.to_string(), g("dt"), g("temperature_mean"), g("pressure_mean")));
+            lammps.push((
+                name.to_string(),
+                g("dt"),
+                g("temperature_mean"),
+                g("pressure_mean"),
+            ));
         }
     }
-    Some(Tables { fluid, suspension, lammps })
+    Some(Tables {
+        fluid,
+        suspension,
+        lammps,
+    })
 }
 
 /// The input files of the figures (none when the study's tables are not there).
 pub fn inputs() -> Vec<std::path::PathBuf> {
     let dir = Path::new(TIMESTEP);
-    ["fluid.csv", "suspension.csv"].iter().map(|f| dir.join(f)).filter(|p| p.is_file()).collect()
+    ["fluid.csv", "suspension.csv"]
+        .iter()
+        .map(|f| dir.join(f))
+        .filter(|p| p.is_file())
+        .collect()
 }
 
 fn f(v: Option<f64>, digits: usize) -> String {
@@ -119,26 +150,43 @@ fn pm(v: Option<f64>, e: Option<f64>, digits: usize) -> String {
 
 /// The run accepted at the largest Δt of `integrator` (the cheapest per τ): plug velocity within `plug` and both
 /// species' kT within `kt` of the reference, relative.
-fn cheapest_accurate<'a>(rows: &'a [Row], base: &Row, integrator: &str, plug: f64, kt: f64) -> Option<&'a Row> {
+fn cheapest_accurate<'a>(
+    rows: &'a [Row],
+    base: &Row,
+    integrator: &str,
+    plug: f64,
+    kt: f64,
+) -> Option<&'a Row> {
     rows.iter()
         .filter(|r| ok(r) && r.get("integrator").is_some_and(|n| n == integrator))
         .filter(|r| {
-            let within = |k: &str, tol: f64| relative(r, base, k).is_some_and(|(d, _)| d.abs() <= tol);
+            let within =
+                |k: &str, tol: f64| relative(r, base, k).is_some_and(|(d, _)| d.abs() <= tol);
             within("plug_velocity", plug) && within("kt_fluid", kt) && within("kt_colloid", kt)
         })
-        .min_by(|a, b| num(a, "cpu_seconds_per_tau").unwrap_or(f64::MAX).total_cmp(&num(b, "cpu_seconds_per_tau").unwrap_or(f64::MAX)))
+        .min_by(|a, b| {
+            num(a, "cpu_seconds_per_tau")
+                .unwrap_or(f64::MAX)
+                .total_cmp(&num(b, "cpu_seconds_per_tau").unwrap_or(f64::MAX))
+        })
 }
 
 /// The first cells of a table row: integrator and Δt, then the status (with the reason of a failed run, whose
 /// row ends there).
 fn lead(r: &Row) -> Vec<String> {
-    let status = if ok(r) { "ok".into() } else { format!("failed: {}", r.get("reason").cloned().unwrap_or_default()) };
+    let status = if ok(r) {
+        "ok".into()
+    } else {
+        format!("failed: {}", r.get("reason").cloned().unwrap_or_default())
+    };
     vec![r["integrator"].clone(), r["dt"].clone(), status]
 }
 
 /// (x − x_ref)/x_ref in percent with its error, for a table cell.
 fn relative_cell(r: &Row, base: &Row, k: &str) -> String {
-    relative(r, base, k).map_or("—".into(), |(d, e)| format!("{:+.2} ± {:.2}", 100.0 * d, 100.0 * e))
+    relative(r, base, k).map_or("—".into(), |(d, e)| {
+        format!("{:+.2} ± {:.2}", 100.0 * d, 100.0 * e)
+    })
 }
 
 /// The report's sections on the time step (empty without the study's tables).
@@ -172,7 +220,11 @@ pub fn sections() -> Vec<Section> {
                 row
             })
             .collect();
-        let peers: Vec<String> = t.lammps.iter().map(|(n, dt, kt, p)| format!("{n} Δt = {dt}: kT = {kt:.4}, p = {p:.3}")).collect();
+        let peers: Vec<String> = t
+            .lammps
+            .iter()
+            .map(|(n, dt, kt, p)| format!("{n} Δt = {dt}: kT = {kt:.4}, p = {p:.3}"))
+            .collect();
         out.push(Section {
             heading: "Time step: the equilibrium fluid".into(),
             text: vec![
@@ -206,7 +258,11 @@ pub fn sections() -> Vec<Section> {
                 row.extend([
                     pm(num(r, "plug_velocity"), num(r, "plug_velocity_err"), 3),
                     relative_cell(r, base, "plug_velocity"),
-                    pm(num(r, "thickness_over_sigma"), num(r, "thickness_over_sigma_err"), 2),
+                    pm(
+                        num(r, "thickness_over_sigma"),
+                        num(r, "thickness_over_sigma_err"),
+                        2,
+                    ),
                     pm(num(r, "kt_fluid"), num(r, "kt_fluid_err"), 4),
                     pm(num(r, "kt_colloid"), num(r, "kt_colloid_err"), 4),
                     f(num(r, "cpu_seconds_per_tau"), 2),
@@ -217,7 +273,11 @@ pub fn sections() -> Vec<Section> {
         let mut verdict = Vec::new();
         for name in integrators(&t.suspension) {
             match cheapest_accurate(&t.suspension, base, &name, 0.02, 0.01) {
-                Some(r) => verdict.push(format!("{name}: Δt = {} at {} CPU s/τ", r["dt"], f(num(r, "cpu_seconds_per_tau"), 2))),
+                Some(r) => verdict.push(format!(
+                    "{name}: Δt = {} at {} CPU s/τ",
+                    r["dt"],
+                    f(num(r, "cpu_seconds_per_tau"), 2)
+                )),
                 None => verdict.push(format!("{name}: no Δt within both bounds")),
             }
         }
@@ -256,77 +316,203 @@ fn log_abs(v: f64) -> Option<f64> {
 pub fn chart(id: &str) -> Result<Chart> {
     let t = tables().context("no time-step tables (data/timestep)")?;
     let by = |rows: &[Row], name: &str| -> Vec<Row> {
-        rows.iter().filter(|r| ok(r) && r.get("integrator").is_some_and(|n| n == name)).cloned().collect()
+        rows.iter()
+            .filter(|r| ok(r) && r.get("integrator").is_some_and(|n| n == name))
+            .cloned()
+            .collect()
     };
     let mut chart = match id {
         "timestep-temperature" => {
-            let mut c = Chart::new("Fluid temperature error against Δt", "Δt / τ", "log₁₀ |kT − 1|");
+            let mut c = Chart::new(
+                "Fluid temperature error against Δt",
+                "Δt / τ",
+                "log₁₀ |kT − 1|",
+            );
             for (k, name) in integrators(&t.fluid).iter().enumerate() {
                 let rows = by(&t.fluid, name);
-                let pts = |key: &str| rows.iter().filter_map(|r| Some([num(r, "dt")?, log_abs(num(r, key)? - 1.0)?])).collect();
-                c.series.push(Series::new(format!("{name}: kinetic"), pts("kt"), Style::LinePoints, k));
-                c.series.push(Series::new(format!("{name}: configurational"), pts("kt_conf"), Style::Dashed, k));
+                let pts = |key: &str| {
+                    rows.iter()
+                        .filter_map(|r| Some([num(r, "dt")?, log_abs(num(r, key)? - 1.0)?]))
+                        .collect()
+                };
+                c.series.push(Series::new(
+                    format!("{name}: kinetic"),
+                    pts("kt"),
+                    Style::LinePoints,
+                    k,
+                ));
+                c.series.push(Series::new(
+                    format!("{name}: configurational"),
+                    pts("kt_conf"),
+                    Style::Dashed,
+                    k,
+                ));
             }
             for (k, peer) in ["LAMMPS fix nve", "LAMMPS fix shardlow"].iter().enumerate() {
-                let pts: Vec<[f64; 2]> = t.lammps.iter().filter(|l| l.0 == *peer).filter_map(|l| Some([l.1, log_abs(l.2 - 1.0)?])).collect();
+                let pts: Vec<[f64; 2]> = t
+                    .lammps
+                    .iter()
+                    .filter(|l| l.0 == *peer)
+                    .filter_map(|l| Some([l.1, log_abs(l.2 - 1.0)?]))
+                    .collect();
                 if !pts.is_empty() {
-                    c.series.push(Series::new(format!("{peer}: kinetic"), pts, Style::Points, 3 + k));
+                    c.series.push(Series::new(
+                        format!("{peer}: kinetic"),
+                        pts,
+                        Style::Points,
+                        3 + k,
+                    ));
                 }
             }
             c.legend = Legend::LowerRight;
             c
         }
         "timestep-structure" => {
-            let base = reference(&t.fluid).context("no fluid reference run")?.clone();
-            let mut c = Chart::new("Fluid structure and dynamics against Δt (reference: smallest-Δt velocity Verlet)", "Δt / τ", "log₁₀ |relative error|");
+            let base = reference(&t.fluid)
+                .context("no fluid reference run")?
+                .clone();
+            let mut c = Chart::new(
+                "Fluid structure and dynamics against Δt (reference: smallest-Δt velocity Verlet)",
+                "Δt / τ",
+                "log₁₀ |relative error|",
+            );
             for (k, name) in integrators(&t.fluid).iter().enumerate() {
                 let rows = by(&t.fluid, name);
                 let rel = |key: &str| -> Vec<[f64; 2]> {
-                    rows.iter().filter(|r| r["dt"] != base["dt"] || r["integrator"] != base["integrator"]).filter_map(|r| Some([num(r, "dt")?, log_abs(relative(r, &base, key)?.0)?])).collect()
+                    rows.iter()
+                        .filter(|r| r["dt"] != base["dt"] || r["integrator"] != base["integrator"])
+                        .filter_map(|r| Some([num(r, "dt")?, log_abs(relative(r, &base, key)?.0)?]))
+                        .collect()
                 };
-                let g: Vec<[f64; 2]> = rows.iter().filter_map(|r| Some([num(r, "dt")?, log_abs(num(r, "rdf_max_rel_dev")?)?])).collect();
-                c.series.push(Series::new(format!("{name}: max g(r)"), g, Style::LinePoints, k));
-                c.series.push(Series::new(format!("{name}: D"), rel("diffusion"), Style::Dashed, k));
-                c.series.push(Series::new(format!("{name}: pressure"), rel("pressure"), Style::Line, k));
+                let g: Vec<[f64; 2]> = rows
+                    .iter()
+                    .filter_map(|r| Some([num(r, "dt")?, log_abs(num(r, "rdf_max_rel_dev")?)?]))
+                    .collect();
+                c.series.push(Series::new(
+                    format!("{name}: max g(r)"),
+                    g,
+                    Style::LinePoints,
+                    k,
+                ));
+                c.series.push(Series::new(
+                    format!("{name}: D"),
+                    rel("diffusion"),
+                    Style::Dashed,
+                    k,
+                ));
+                c.series.push(Series::new(
+                    format!("{name}: pressure"),
+                    rel("pressure"),
+                    Style::Line,
+                    k,
+                ));
             }
             c.legend = Legend::LowerRight;
             c
         }
         "timestep-suspension" => {
-            let base = reference(&t.suspension).context("no suspension reference run")?.clone();
-            let mut c = Chart::new("Suspension: plug velocity against Δt", "Δt / τ", "(v_c − v_ref)/v_ref / %");
+            let base = reference(&t.suspension)
+                .context("no suspension reference run")?
+                .clone();
+            let mut c = Chart::new(
+                "Suspension: plug velocity against Δt",
+                "Δt / τ",
+                "(v_c − v_ref)/v_ref / %",
+            );
             for (k, name) in integrators(&t.suspension).iter().enumerate() {
                 let rows = by(&t.suspension, name);
-                let pts: Vec<(f64, f64, f64)> = rows.iter().filter_map(|r| { let (d, e) = relative(r, &base, "plug_velocity")?; Some((num(r, "dt")?, 100.0 * d, 100.0 * e)) }).collect();
-                c.series.push(Series::new(name.clone(), pts.iter().map(|p| [p.0, p.1]).collect(), Style::LinePoints, k));
+                let pts: Vec<(f64, f64, f64)> = rows
+                    .iter()
+                    .filter_map(|r| {
+                        let (d, e) = relative(r, &base, "plug_velocity")?;
+                        Some((num(r, "dt")?, 100.0 * d, 100.0 * e))
+                    })
+                    .collect();
+                c.series.push(Series::new(
+                    name.clone(),
+                    pts.iter().map(|p| [p.0, p.1]).collect(),
+                    Style::LinePoints,
+                    k,
+                ));
                 for p in &pts {
-                    c.series.push(Series::new("", vec![[p.0, p.1 - p.2], [p.0, p.1 + p.2]], Style::Line, k));
+                    c.series.push(Series::new(
+                        "",
+                        vec![[p.0, p.1 - p.2], [p.0, p.1 + p.2]],
+                        Style::Line,
+                        k,
+                    ));
                 }
             }
-            c.note = Some(format!("Bars: block errors of each 200 τ window, which miss the plug's slow switching between flow states. {SCATTER} Dashed: the issue's ±2 %."));
-            c.series.push(Series::new("±2 %", vec![[0.0, 2.0], [0.045, 2.0]], Style::Dashed, 6));
-            c.series.push(Series::new("", vec![[0.0, -2.0], [0.045, -2.0]], Style::Dashed, 6));
+            c.note = Some(format!(
+                "Bars: block errors of each 200 τ window, which miss the plug's slow switching between flow states. {SCATTER} Dashed: the issue's ±2 %."
+            ));
+            c.series.push(Series::new(
+                "±2 %",
+                vec![[0.0, 2.0], [0.045, 2.0]],
+                Style::Dashed,
+                6,
+            ));
+            c.series.push(Series::new(
+                "",
+                vec![[0.0, -2.0], [0.045, -2.0]],
+                Style::Dashed,
+                6,
+            ));
             c
         }
         "timestep-suspension-kt" => {
-            let mut c = Chart::new("Suspension: species temperatures against Δt", "Δt / τ", "peculiar kT");
+            let mut c = Chart::new(
+                "Suspension: species temperatures against Δt",
+                "Δt / τ",
+                "peculiar kT",
+            );
             for (k, name) in integrators(&t.suspension).iter().enumerate() {
                 let rows = by(&t.suspension, name);
-                let pts = |key: &str| rows.iter().filter_map(|r| Some([num(r, "dt")?, num(r, key)?])).collect();
-                c.series.push(Series::new(format!("{name}: colloids"), pts("kt_colloid"), Style::LinePoints, k));
-                c.series.push(Series::new(format!("{name}: fluid"), pts("kt_fluid"), Style::Dashed, k));
+                let pts = |key: &str| {
+                    rows.iter()
+                        .filter_map(|r| Some([num(r, "dt")?, num(r, key)?]))
+                        .collect()
+                };
+                c.series.push(Series::new(
+                    format!("{name}: colloids"),
+                    pts("kt_colloid"),
+                    Style::LinePoints,
+                    k,
+                ));
+                c.series.push(Series::new(
+                    format!("{name}: fluid"),
+                    pts("kt_fluid"),
+                    Style::Dashed,
+                    k,
+                ));
             }
             c.legend = Legend::UpperLeft;
             c
         }
         "timestep-cost" => {
-            let base = reference(&t.suspension).context("no suspension reference run")?.clone();
-            let mut c = Chart::new("Suspension: cost against the plug velocity's error", "CPU seconds per τ (one thread)", "|v_c − v_ref|/v_ref / %");
+            let base = reference(&t.suspension)
+                .context("no suspension reference run")?
+                .clone();
+            let mut c = Chart::new(
+                "Suspension: cost against the plug velocity's error",
+                "CPU seconds per τ (one thread)",
+                "|v_c − v_ref|/v_ref / %",
+            );
             c.note = Some(SCATTER.into());
             for (k, name) in integrators(&t.suspension).iter().enumerate() {
                 let rows = by(&t.suspension, name);
-                let pts = rows.iter().filter(|r| r["dt"] != base["dt"] || r["integrator"] != base["integrator"]).filter_map(|r| Some([num(r, "cpu_seconds_per_tau")?, 100.0 * relative(r, &base, "plug_velocity")?.0.abs()])).collect();
-                c.series.push(Series::new(name.clone(), pts, Style::Points, k));
+                let pts = rows
+                    .iter()
+                    .filter(|r| r["dt"] != base["dt"] || r["integrator"] != base["integrator"])
+                    .filter_map(|r| {
+                        Some([
+                            num(r, "cpu_seconds_per_tau")?,
+                            100.0 * relative(r, &base, "plug_velocity")?.0.abs(),
+                        ])
+                    })
+                    .collect();
+                c.series
+                    .push(Series::new(name.clone(), pts, Style::Points, k));
             }
             c
         }

@@ -15,7 +15,6 @@ use crate::pipeline::{Plan, PlannedRun};
 
 /// One of the paper's trends: what the paper says, what this pipeline's runs give, and the verdict of its rule.
 pub struct Trend {
-
     pub figure: &'static str,
     pub paper: String,
     pub ours: String,
@@ -40,12 +39,21 @@ pub fn colloid_tau_yy(plan: &Plan, r: &PlannedRun) -> Option<f64> {
         .map(|(_, v)| v)
         .collect();
     let n = parts.first()?.len();
-    (n > 0).then(|| (0..n).map(|i| parts.iter().map(|v| v[i]).sum::<f64>()).sum::<f64>() / n as f64)
+    (n > 0).then(|| {
+        (0..n)
+            .map(|i| parts.iter().map(|v| v[i]).sum::<f64>())
+            .sum::<f64>()
+            / n as f64
+    })
 }
 
 /// The values joined, or a note that there are none.
 fn list(items: Vec<String>) -> String {
-    if items.is_empty() { "no run gives this value (no plug or no layer)".into() } else { items.join("; ") }
+    if items.is_empty() {
+        "no run gives this value (no plug or no layer)".into()
+    } else {
+        items.join("; ")
+    }
 }
 
 pub(crate) fn mean(v: &[f64]) -> f64 {
@@ -67,18 +75,31 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
     let by_force: Vec<&Channel> = s.by_force().into_iter().filter_map(get).collect();
     let width_sigma = plan.analysis.width / 1.25;
 
-    let with_plug = planar.iter().filter_map(|r| get(r)).filter(|c| c.plug.is_some() && c.slip > 0.0).count();
+    let with_plug = planar
+        .iter()
+        .filter_map(|r| get(r))
+        .filter(|c| c.plug.is_some() && c.slip > 0.0)
+        .count();
     out.push(Trend {
         figure: "Fig. 4",
         paper: "plug flow with a finite slip velocity at planar walls".into(),
-        ours: format!("{with_plug} of {} planar runs have a plug and v_s > 0", planar.len()),
+        ours: format!(
+            "{with_plug} of {} planar runs have a plug and v_s > 0",
+            planar.len()
+        ),
         verdict: verdict((!planar.is_empty()).then_some(with_plug == planar.len())),
     });
 
-    let b: Vec<f64> = by_force.iter().filter_map(|c| Some(c.layer.as_ref()?.thickness_over_sigma)).collect();
+    let b: Vec<f64> = by_force
+        .iter()
+        .filter_map(|c| Some(c.layer.as_ref()?.thickness_over_sigma))
+        .collect();
     out.push(Trend {
         figure: "Fig. 4",
-        paper: format!("b independent of F_D, ≈ {} σ_c at 60 %", paper::LAYER_THICKNESS_60),
+        paper: format!(
+            "b independent of F_D, ≈ {} σ_c at 60 %",
+            paper::LAYER_THICKNESS_60
+        ),
         ours: format!(
             "b/σ_c = {} over F_D at φ = {}; rule: spread ≤ one bin ({width_sigma:.1} σ_c)",
             b.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", "),
@@ -90,14 +111,22 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
     let mut b_phi: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     for r in &planar {
         if let Some(l) = get(r).and_then(|c| c.layer.as_ref()) {
-            b_phi.entry(format!("{:.2}", r.phi.unwrap_or(0.0))).or_default().push(l.thickness_over_sigma);
+            b_phi
+                .entry(format!("{:.2}", r.phi.unwrap_or(0.0)))
+                .or_default()
+                .push(l.thickness_over_sigma);
         }
     }
     let means: Vec<(String, f64)> = b_phi.iter().map(|(k, v)| (k.clone(), mean(v))).collect();
     out.push(Trend {
         figure: "Fig. 4 inset",
         paper: "b grows as φ falls".into(),
-        ours: list(means.iter().map(|(p, b)| format!("φ {p}: b/σ_c {}", f(*b, 2))).collect()),
+        ours: list(
+            means
+                .iter()
+                .map(|(p, b)| format!("φ {p}: b/σ_c {}", f(*b, 2)))
+                .collect(),
+        ),
         verdict: verdict(rules::falls(&means.iter().map(|m| m.1).collect::<Vec<_>>())),
     });
 
@@ -108,8 +137,14 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
         .filter_map(|r| {
             let c = get(r)?;
             let v_c = c.plug.as_ref()?.velocity;
-            let bins = table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok()?;
-            Some(bins.get("vx")?.iter().map(|v| (v - c.slip) / (v_c - c.slip)).collect())
+            let bins =
+                table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet")).ok()?;
+            Some(
+                bins.get("vx")?
+                    .iter()
+                    .map(|v| (v - c.slip) / (v_c - c.slip))
+                    .collect(),
+            )
         })
         .collect();
     let collapse = rules::largest_difference(&normalised);
@@ -125,7 +160,10 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
         verdict: verdict(collapse.map(|d| d < rules::COLLAPSE)),
     });
 
-    let fl: Vec<f64> = by_force.iter().filter_map(|c| Some(c.layer.as_ref()?.fluctuation_ratio)).collect();
+    let fl: Vec<f64> = by_force
+        .iter()
+        .filter_map(|c| Some(c.layer.as_ref()?.fluctuation_ratio))
+        .collect();
     let spread = relative_spread(&fl);
     out.push(Trend {
         figure: "Fig. 6",
@@ -152,9 +190,17 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
             .collect();
         out.push(Trend {
             figure: "Figs. 7–8",
-            paper: "shear thinning in the layer, n = 0.67 (50 %), 0.3 (60 %): n < 1, falling with φ".into(),
-            ours: list(ns.iter().map(|(p, n, e)| format!("φ {p}: n = {} ± {}", f(*n, 2), f(*e, 2))).collect()),
-            verdict: verdict(rules::shear_thinning(&ns.iter().map(|x| x.1).collect::<Vec<_>>())),
+            paper:
+                "shear thinning in the layer, n = 0.67 (50 %), 0.3 (60 %): n < 1, falling with φ"
+                    .into(),
+            ours: list(
+                ns.iter()
+                    .map(|(p, n, e)| format!("φ {p}: n = {} ± {}", f(*n, 2), f(*e, 2)))
+                    .collect(),
+            ),
+            verdict: verdict(rules::shear_thinning(
+                &ns.iter().map(|x| x.1).collect::<Vec<_>>(),
+            )),
         });
         let lines: Vec<(String, f64)> = sw
             .groups
@@ -167,39 +213,70 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
             .collect();
         out.push(Trend {
             figure: "Fig. 12",
-            paper: "wall shear stress linear in the plug velocity (Benbow–Bridgwater, n ≈ 1)".into(),
+            paper: "wall shear stress linear in the plug velocity (Benbow–Bridgwater, n ≈ 1)"
+                .into(),
             ours: format!(
                 "{}; rule: R² of the line > 0.9",
-                list(lines.iter().map(|(p, r2)| format!("φ {p}: R² = {}", f(*r2, 3))).collect())
+                list(
+                    lines
+                        .iter()
+                        .map(|(p, r2)| format!("φ {p}: R² = {}", f(*r2, 3)))
+                        .collect()
+                )
             ),
-            verdict: verdict(rules::all_above(&lines.iter().map(|x| x.1).collect::<Vec<_>>(), rules::LINEAR_R2)),
+            verdict: verdict(rules::all_above(
+                &lines.iter().map(|x| x.1).collect::<Vec<_>>(),
+                rules::LINEAR_R2,
+            )),
         });
         let ys: Vec<(String, f64, f64)> = sw
             .groups
             .iter()
             .filter(|g| g.walls == "planar" && g.yield_surface.points >= 2)
-            .map(|g| (g.phi.clone(), g.yield_surface.tau_yy_mean, g.yield_surface.tau_yy_std))
+            .map(|g| {
+                (
+                    g.phi.clone(),
+                    g.yield_surface.tau_yy_mean,
+                    g.yield_surface.tau_yy_std,
+                )
+            })
             .collect();
         out.push(Trend {
             figure: "Table I",
-            paper: "yield surfaces are τ_yy = const planes (−11, −13.5, −18 for 40, 50, 60 %)".into(),
+            paper: "yield surfaces are τ_yy = const planes (−11, −13.5, −18 for 40, 50, 60 %)"
+                .into(),
             ours: format!(
                 "{}; rule: spread < 10 % of |mean|",
-                list(ys.iter().map(|(p, m, sd)| format!("φ {p}: τ_yy = {} ± {}", f(*m, 2), f(*sd, 2))).collect())
+                list(
+                    ys.iter()
+                        .map(|(p, m, sd)| format!("φ {p}: τ_yy = {} ± {}", f(*m, 2), f(*sd, 2)))
+                        .collect()
+                )
             ),
-            verdict: verdict(rules::planes(&ys.iter().map(|x| (x.1, x.2)).collect::<Vec<_>>())),
+            verdict: verdict(rules::planes(
+                &ys.iter().map(|x| (x.1, x.2)).collect::<Vec<_>>(),
+            )),
         });
     }
 
-    let txx: Vec<f64> = by_force.iter().filter_map(|c| Some(c.plug.as_ref()?.tau_xx_max_abs)).collect();
+    let txx: Vec<f64> = by_force
+        .iter()
+        .filter_map(|c| Some(c.plug.as_ref()?.tau_xx_max_abs))
+        .collect();
     out.push(Trend {
         figure: "Fig. 9",
         paper: "τ_xx compressive, its magnitude in the plug growing with F_D".into(),
-        ours: format!("|τ_xx| in the plug over rising F_D: {}", txx.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", ")),
+        ours: format!(
+            "|τ_xx| in the plug over rising F_D: {}",
+            txx.iter().map(|v| f(*v, 2)).collect::<Vec<_>>().join(", ")
+        ),
         verdict: verdict(rules::grows(&txx)),
     });
 
-    let mb: Vec<(f64, f64)> = by_force.iter().map(|c| (c.momentum.residual, c.momentum.noise)).collect();
+    let mb: Vec<(f64, f64)> = by_force
+        .iter()
+        .map(|c| (c.momentum.residual, c.momentum.noise))
+        .collect();
     out.push(Trend {
         figure: "Fig. 11",
         paper: "τ_xy linear across the channel (momentum balance)".into(),
@@ -229,23 +306,38 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
         table::read_columns(&plan.analysis_dir(&r.name).join("bins.parquet"))
             .ok()
             .and_then(|b| b.get("tau_yy_err").cloned())
-            .map_or(f64::NAN, |e| e.iter().map(|x| x * x).sum::<f64>().sqrt() / e.len() as f64)
+            .map_or(f64::NAN, |e| {
+                e.iter().map(|x| x * x).sum::<f64>().sqrt() / e.len() as f64
+            })
     };
-    let by_phi: Vec<(f64, f64, f64)> =
-        s.by_phi().into_iter().filter_map(|r| Some((r.phi?, get(r)?.tau_yy_mean, tyy_err(r)))).collect();
+    let by_phi: Vec<(f64, f64, f64)> = s
+        .by_phi()
+        .into_iter()
+        .filter_map(|r| Some((r.phi?, get(r)?.tau_yy_mean, tyy_err(r))))
+        .collect();
     out.push(Trend {
         figure: "Fig. 14",
         paper: "|τ_yy| grows with φ".into(),
         ours: format!(
             "{}; rule: each step up in φ raises |τ_yy| by more than 2σ",
-            by_phi.iter().map(|(p, t, e)| format!("φ {}: τ_yy {} ± {}", f(*p, 2), f(*t, 2), f(*e, 2))).collect::<Vec<_>>().join("; ")
+            by_phi
+                .iter()
+                .map(|(p, t, e)| format!("φ {}: τ_yy {} ± {}", f(*p, 2), f(*t, 2), f(*e, 2)))
+                .collect::<Vec<_>>()
+                .join("; ")
         ),
-        verdict: verdict(rules::grows_beyond_noise(&by_phi.iter().map(|x| (x.1.abs(), x.2)).collect::<Vec<_>>())),
+        verdict: verdict(rules::grows_beyond_noise(
+            &by_phi.iter().map(|x| (x.1.abs(), x.2)).collect::<Vec<_>>(),
+        )),
     });
 
     // The same with the colloids' interaction classes alone: the total τ_yy carries the solvent's pressure
     // (≈ −24 here) whatever φ, which can hide the colloids' part.
-    let colloid: Vec<(f64, f64)> = s.by_phi().into_iter().filter_map(|r| Some((r.phi?, colloid_tau_yy(plan, r)?))).collect();
+    let colloid: Vec<(f64, f64)> = s
+        .by_phi()
+        .into_iter()
+        .filter_map(|r| Some((r.phi?, colloid_tau_yy(plan, r)?)))
+        .collect();
     out.push(Trend {
         figure: "Fig. 14 (colloid part)",
         paper: "|τ_yy| grows with φ, read on the colloids' interaction classes of τ_yy (ours; the paper does not split)".into(),
@@ -261,20 +353,39 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
         .into_iter()
         .filter_map(|r| {
             let c = get(r)?;
-            Some((r.walls.clone().unwrap_or_default(), c.plug.as_ref().map(|p| p.velocity), c.tau_yy_mean, tyy_err(r)))
+            Some((
+                r.walls.clone().unwrap_or_default(),
+                c.plug.as_ref().map(|p| p.velocity),
+                c.tau_yy_mean,
+                tyy_err(r),
+            ))
         })
         .collect();
-    if let Some((_, Some(planar_v), planar_tyy, planar_err)) = walls.first().cloned().filter(|w| w.0 == "planar") {
+    if let Some((_, Some(planar_v), planar_tyy, planar_err)) =
+        walls.first().cloned().filter(|w| w.0 == "planar")
+    {
         let rough: Vec<&(String, Option<f64>, f64, f64)> = walls.iter().skip(1).collect();
         let slow: Vec<String> = rough
             .iter()
-            .map(|(w, v, _, _)| format!("{w}: {}", v.map_or("no plug".into(), |v| format!("{}×", f(planar_v / v, 2)))))
+            .map(|(w, v, _, _)| {
+                format!(
+                    "{w}: {}",
+                    v.map_or("no plug".into(), |v| format!("{}×", f(planar_v / v, 2)))
+                )
+            })
             .collect();
         out.push(Trend {
             figure: "Table II / Fig. 16",
-            paper: format!("rough walls slow the plug (by {}× on average)", paper::ROUGH_SLOWDOWN),
+            paper: format!(
+                "rough walls slow the plug (by {}× on average)",
+                paper::ROUGH_SLOWDOWN
+            ),
             ours: format!("planar v_c / rough v_c: {}", slow.join(", ")),
-            verdict: verdict((!rough.is_empty()).then(|| rough.iter().all(|(_, v, _, _)| v.is_none_or(|v| v < planar_v)))),
+            verdict: verdict((!rough.is_empty()).then(|| {
+                rough
+                    .iter()
+                    .all(|(_, v, _, _)| v.is_none_or(|v| v < planar_v))
+            })),
         });
         out.push(Trend {
             figure: "Table II",
@@ -283,10 +394,16 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
                 "τ_yy mean: planar {} ± {}, {}; rule: larger by more than 2σ",
                 f(planar_tyy, 2),
                 f(planar_err, 2),
-                rough.iter().map(|(w, _, t, e)| format!("{w} {} ± {}", f(*t, 2), f(*e, 2))).collect::<Vec<_>>().join(", ")
+                rough
+                    .iter()
+                    .map(|(w, _, t, e)| format!("{w} {} ± {}", f(*t, 2), f(*e, 2)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             verdict: verdict((!rough.is_empty()).then(|| {
-                rough.iter().all(|(_, _, t, e)| t.abs() - planar_tyy.abs() > 2.0 * (e.powi(2) + planar_err.powi(2)).sqrt())
+                rough.iter().all(|(_, _, t, e)| {
+                    t.abs() - planar_tyy.abs() > 2.0 * (e.powi(2) + planar_err.powi(2)).sqrt()
+                })
             })),
         });
         let slowest = rough
@@ -302,7 +419,6 @@ pub fn trends(plan: &Plan, channels: &BTreeMap<String, Channel>) -> Vec<Trend> {
     }
     out
 }
-
 
 /// The rules the trends are judged by, on plain numbers.
 pub mod rules {
@@ -373,7 +489,9 @@ pub mod rules {
     /// Each (value, error) larger than the one before by more than twice their combined error.
     pub fn grows_beyond_noise(values: &[(f64, f64)]) -> Option<bool> {
         (values.len() >= 2).then(|| {
-            values.windows(2).all(|w| w[1].0 - w[0].0 > 2.0 * (w[0].1.powi(2) + w[1].1.powi(2)).sqrt())
+            values
+                .windows(2)
+                .all(|w| w[1].0 - w[0].0 > 2.0 * (w[0].1.powi(2) + w[1].1.powi(2)).sqrt())
         })
     }
 
@@ -396,7 +514,11 @@ pub mod rules {
             assert_eq!(within(&[10.0, 10.9, 10.5], 1.0), Some(true));
             assert_eq!(within(&[10.0, 11.2], 1.0), Some(false));
             assert_eq!(within(&[10.0], 1.0), None, "one run decides nothing");
-            assert_eq!(within(&[10.0, f64::NAN, 10.5], 1.0), Some(true), "a missing value is no spread");
+            assert_eq!(
+                within(&[10.0, f64::NAN, 10.5], 1.0),
+                Some(true),
+                "a missing value is no spread"
+            );
         }
 
         #[test]
@@ -404,8 +526,12 @@ pub mod rules {
             let a = vec![0.0, 0.5, 1.0];
             let d = largest_difference(&[a.clone(), vec![0.05, 0.45, 1.0]]).expect("two profiles");
             assert!((d - 0.05).abs() < 1e-12 && d < COLLAPSE);
-            assert_eq!(largest_difference(&[a.clone()]), None);
-            assert_eq!(largest_difference(&[a, vec![0.0, 1.0]]), None, "different bins are not compared");
+            assert_eq!(largest_difference(std::slice::from_ref(&a)), None);
+            assert_eq!(
+                largest_difference(&[a, vec![0.0, 1.0]]),
+                None,
+                "different bins are not compared"
+            );
         }
 
         #[test]
@@ -419,7 +545,11 @@ pub mod rules {
         #[test]
         fn a_growth_counts_only_beyond_twice_its_noise() {
             assert_eq!(grows_beyond_noise(&[(11.0, 0.1), (13.5, 0.1)]), Some(true));
-            assert_eq!(grows_beyond_noise(&[(11.0, 1.0), (12.0, 1.0)]), Some(false), "1 < 2·√2");
+            assert_eq!(
+                grows_beyond_noise(&[(11.0, 1.0), (12.0, 1.0)]),
+                Some(false),
+                "1 < 2·√2"
+            );
             assert_eq!(grows(&[1.0, 2.0, 2.0]), Some(false), "strictly");
             assert_eq!(grows_by(&[1.0, 1.2], 1.1), Some(true));
             assert_eq!(falls(&[14.0, 12.0, 10.0]), Some(true));
@@ -431,7 +561,10 @@ pub mod rules {
             assert_eq!(planes(&[(-13.5, 1.5)]), Some(false));
             assert_eq!(all_above(&[0.95, 0.99], LINEAR_R2), Some(true));
             assert_eq!(all_above(&[0.95, 0.8], LINEAR_R2), Some(false));
-            assert_eq!(momentum_balance(&[(0.02, 0.05), (0.05, 0.04)]), "reproduced");
+            assert_eq!(
+                momentum_balance(&[(0.02, 0.05), (0.05, 0.04)]),
+                "reproduced"
+            );
             assert_eq!(momentum_balance(&[(0.2, 0.05)]), "not reproduced");
             assert_eq!(momentum_balance(&[(0.02, 0.3)]), "inconclusive (too noisy)");
             assert_eq!(momentum_balance(&[]), "not tested (no data)");

@@ -29,7 +29,10 @@ pub fn schema(classes: &[String]) -> SchemaRef {
 }
 
 /// The frame as a record batch of `schema` (from [`schema`] with this frame's classes).
-pub fn to_batch(frame: &Frame, schema: &SchemaRef) -> Result<RecordBatch, arrow_schema::ArrowError> {
+pub fn to_batch(
+    frame: &Frame,
+    schema: &SchemaRef,
+) -> Result<RecordBatch, arrow_schema::ArrowError> {
     let n = frame.len();
     let mut columns: Vec<ArrayRef> = vec![
         Arc::new(UInt64Array::from(vec![frame.step; n])),

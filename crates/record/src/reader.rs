@@ -43,14 +43,19 @@ fn guarded<T>(
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
-            Err(error(format!("the decoder failed on malformed data ({message})")))
+            Err(error(format!(
+                "the decoder failed on malformed data ({message})"
+            )))
         }
     }
 }
 
 /// The row groups of a Parquet file, one record batch each (for `particles.parquet`, one frame each).
 pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, RecordError> {
-    guarded(|| read_parquet_unguarded(path), |m| RecordError::parquet(path, m))
+    guarded(
+        || read_parquet_unguarded(path),
+        |m| RecordError::parquet(path, m),
+    )
 }
 
 fn read_parquet_unguarded(path: &Path) -> Result<Vec<RecordBatch>, RecordError> {
@@ -80,7 +85,10 @@ fn read_parquet_unguarded(path: &Path) -> Result<Vec<RecordBatch>, RecordError> 
 
 /// Opens a Parquet file as far as its footer (metadata), without decoding data.
 pub fn parquet_footer(path: &Path) -> Result<(), RecordError> {
-    guarded(|| parquet_footer_unguarded(path), |m| RecordError::parquet(path, m))
+    guarded(
+        || parquet_footer_unguarded(path),
+        |m| RecordError::parquet(path, m),
+    )
 }
 
 fn parquet_footer_unguarded(path: &Path) -> Result<(), RecordError> {
@@ -255,7 +263,10 @@ fn scan_mcap(bytes: &[u8], ignore_end_magic: bool) -> McapScan {
 /// whose writer was killed ends in a torn chunk; everything before the last flush is whole). A missing file
 /// gives no messages.
 pub fn mcap_prefix(path: &Path, step: u64) -> Result<Vec<OwnedMessage>, RecordError> {
-    guarded(|| mcap_prefix_unguarded(path, step), |m| RecordError::mcap(path, m))
+    guarded(
+        || mcap_prefix_unguarded(path, step),
+        |m| RecordError::mcap(path, m),
+    )
 }
 
 fn mcap_prefix_unguarded(path: &Path, step: u64) -> Result<Vec<OwnedMessage>, RecordError> {
@@ -270,5 +281,9 @@ fn mcap_prefix_unguarded(path: &Path, step: u64) -> Result<Vec<OwnedMessage>, Re
     {
         return Err(RecordError::mcap(path, e));
     }
-    Ok(scan.messages.into_iter().filter(|m| m.log_time <= step).collect())
+    Ok(scan
+        .messages
+        .into_iter()
+        .filter(|m| m.log_time <= step)
+        .collect())
 }

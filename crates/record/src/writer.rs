@@ -25,8 +25,8 @@ use plugflow_schema::thermo;
 use serde::{Deserialize, Serialize};
 
 use crate::RecordError;
-use crate::integrity::{self, RecordedFile};
 use crate::frame::{self, Frame, WallPoints};
+use crate::integrity::{self, RecordedFile};
 use crate::reader;
 
 /// MCAP topics, and the media type of their messages.
@@ -128,7 +128,11 @@ impl PartitionedParquet {
         self.next_part += 1;
         // The checksum is taken from the file as it lies on disk, so that it also vouches for what was written.
         let (bytes, crc32) = integrity::checksum(&done).map_err(|e| RecordError::io(&done, e))?;
-        let dataset = self.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let dataset = self
+            .dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         Ok(Some(RecordedFile {
             path: format!("{dataset}/{name}"),
             bytes,
@@ -426,8 +430,8 @@ impl Recorder {
 
     /// Records one frame.
     pub fn frame(&mut self, frame: &Frame) -> Result<(), RecordError> {
-        let batch = frame::to_batch(frame, &self.schema)
-            .map_err(|e| RecordError::arrow(&self.dir, e))?;
+        let batch =
+            frame::to_batch(frame, &self.schema).map_err(|e| RecordError::arrow(&self.dir, e))?;
         self.particles.write(&batch)?;
         let bytes =
             reader::arrow_stream_bytes(&batch).map_err(|e| RecordError::arrow(&self.dir, e))?;
@@ -456,8 +460,12 @@ impl Recorder {
     /// Makes everything recorded so far complete on disk (before a checkpoint is written).
     pub fn boundary(&mut self) -> Result<(), RecordError> {
         if !self.thermo_rows.is_empty() {
-            let batch = thermo_batch(&self.thermo_rows, self.thermo.schema.clone(), &self.temperatures)
-                .map_err(|e| RecordError::arrow(&self.dir, e))?;
+            let batch = thermo_batch(
+                &self.thermo_rows,
+                self.thermo.schema.clone(),
+                &self.temperatures,
+            )
+            .map_err(|e| RecordError::arrow(&self.dir, e))?;
             self.thermo.write(&batch)?;
             self.thermo_rows.clear();
         }
@@ -591,10 +599,13 @@ fn record_file(dir: &Path, relative: &str) -> Result<RecordedFile, RecordError> 
 
 /// The closed Parquet parts a recorder state counts, relative to the run directory.
 fn closed_parts(state: &RecorderState) -> Vec<String> {
-    [("thermo.parquet", state.thermo_parts), ("particles.parquet", state.particle_parts)]
-        .into_iter()
-        .flat_map(|(name, parts)| (0..parts).map(move |k| format!("{name}/part-{k:05}.parquet")))
-        .collect()
+    [
+        ("thermo.parquet", state.thermo_parts),
+        ("particles.parquet", state.particle_parts),
+    ]
+    .into_iter()
+    .flat_map(|(name, parts)| (0..parts).map(move |k| format!("{name}/part-{k:05}.parquet")))
+    .collect()
 }
 
 /// Removes the parts numbered `keep` and above, and any partial part, of the dataset in `dir`.

@@ -47,7 +47,12 @@ pub struct Series {
 }
 
 impl Series {
-    pub fn new(label: impl Into<String>, points: Vec<[f64; 2]>, style: Style, colour: usize) -> Self {
+    pub fn new(
+        label: impl Into<String>,
+        points: Vec<[f64; 2]>,
+        style: Style,
+        colour: usize,
+    ) -> Self {
         Self {
             label: label.into(),
             points,
@@ -122,7 +127,11 @@ fn span(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 
 impl Chart {
     /// A chart with the given title and axis labels and no series yet.
-    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
         Self {
             title: title.into(),
             x_label: x_label.into(),
@@ -179,7 +188,11 @@ impl Figure for Chart {
             .caption(&self.title, ("sans-serif", 22))
             .margin(15)
             .x_label_area_size(50)
-            .y_label_area_size(if self.y_categories.is_empty() { 80 } else { 230 })
+            .y_label_area_size(if self.y_categories.is_empty() {
+                80
+            } else {
+                230
+            })
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
         let categories = &self.y_categories;
@@ -220,14 +233,18 @@ impl Figure for Chart {
                 continue;
             }
             let marker = s.marker;
-            let legend_line =
-                move |(x, y): (i32, i32)| PathElement::new(vec![(x - 10, y), (x + 10, y)], colour.stroke_width(2));
+            let legend_line = move |(x, y): (i32, i32)| {
+                PathElement::new(vec![(x - 10, y), (x + 10, y)], colour.stroke_width(2))
+            };
             let legend_dot = move |(x, y): (i32, i32)| Circle::new((x, y), marker, colour.filled());
             match s.style {
                 Style::LinePoints | Style::Line => {
                     let width = if s.style == Style::Line { 1 } else { 2 };
                     let drawn = chart
-                        .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(width)))
+                        .draw_series(LineSeries::new(
+                            points.iter().copied(),
+                            colour.stroke_width(width),
+                        ))
                         .map_err(err)?;
                     if !s.label.is_empty() {
                         drawn.label(&s.label).legend(legend_line);
@@ -235,7 +252,12 @@ impl Figure for Chart {
                 }
                 Style::Dashed => {
                     let drawn = chart
-                        .draw_series(DashedLineSeries::new(points.iter().copied(), 8, 5, colour.stroke_width(2)))
+                        .draw_series(DashedLineSeries::new(
+                            points.iter().copied(),
+                            8,
+                            5,
+                            colour.stroke_width(2),
+                        ))
                         .map_err(err)?;
                     if !s.label.is_empty() {
                         drawn.label(&s.label).legend(legend_line);
@@ -245,7 +267,11 @@ impl Figure for Chart {
             }
             if matches!(s.style, Style::LinePoints | Style::Points) {
                 let drawn = chart
-                    .draw_series(points.iter().map(|&p| Circle::new(p, marker, colour.filled())))
+                    .draw_series(
+                        points
+                            .iter()
+                            .map(|&p| Circle::new(p, marker, colour.filled())),
+                    )
                     .map_err(err)?;
                 if s.style == Style::Points && !s.label.is_empty() {
                     drawn.label(&s.label).legend(legend_dot);
@@ -253,8 +279,16 @@ impl Figure for Chart {
                 if let Some(errors) = &s.errors {
                     let bars = s.finite().filter_map(|(i, p)| {
                         let e = errors[i];
-                        (e.is_finite() && e > 0.0)
-                            .then(|| ErrorBar::new_vertical(p[0], p[1] - e, p[1], p[1] + e, colour.stroke_width(1), 6))
+                        (e.is_finite() && e > 0.0).then(|| {
+                            ErrorBar::new_vertical(
+                                p[0],
+                                p[1] - e,
+                                p[1],
+                                p[1] + e,
+                                colour.stroke_width(1),
+                                6,
+                            )
+                        })
                     });
                     chart.draw_series(bars).map_err(err)?;
                 }

@@ -71,10 +71,25 @@ impl Page {
                 if !t.caption.is_empty() {
                     let _ = write!(md, "**{}**\n\n", t.caption);
                 }
-                let _ = writeln!(md, "| {} |", t.header.iter().map(|h| md_cell(h)).collect::<Vec<_>>().join(" | "));
+                let _ = writeln!(
+                    md,
+                    "| {} |",
+                    t.header
+                        .iter()
+                        .map(|h| md_cell(h))
+                        .collect::<Vec<_>>()
+                        .join(" | ")
+                );
                 let _ = writeln!(md, "|{}", " --- |".repeat(t.header.len()));
                 for row in &t.rows {
-                    let _ = writeln!(md, "| {} |", row.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | "));
+                    let _ = writeln!(
+                        md,
+                        "| {} |",
+                        row.iter()
+                            .map(|c| md_cell(c))
+                            .collect::<Vec<_>>()
+                            .join(" | ")
+                    );
                 }
                 md.push('\n');
             }

@@ -22,10 +22,18 @@ pub const TOPOLOGIES: [&str; 4] = ["planar", "sawtooth", "square", "sinusoid"];
 pub const TABLE_II_FORCES: [f64; 3] = [0.08, 0.10, 0.12];
 
 /// Table II: |τ_yy| averaged across the channel, rows F_D = 0.08, 0.1, 0.12, columns as [`TOPOLOGIES`].
-pub const TABLE_II_TAU_YY: [[f64; 4]; 3] = [[18.0, 21.4, 21.8, 24.8], [18.0, 21.7, 21.9, 25.1], [18.0, 20.8, 21.6, 25.1]];
+pub const TABLE_II_TAU_YY: [[f64; 4]; 3] = [
+    [18.0, 21.4, 21.8, 24.8],
+    [18.0, 21.7, 21.9, 25.1],
+    [18.0, 20.8, 21.6, 25.1],
+];
 
 /// Table II: plug velocity, same layout.
-pub const TABLE_II_PLUG_VELOCITY: [[f64; 4]; 3] = [[12.5, 2.6, 2.8, 1.8], [17.6, 6.0, 6.2, 5.2], [22.7, 8.5, 8.7, 6.5]];
+pub const TABLE_II_PLUG_VELOCITY: [[f64; 4]; 3] = [
+    [12.5, 2.6, 2.8, 1.8],
+    [17.6, 6.0, 6.2, 5.2],
+    [22.7, 8.5, 8.7, 6.5],
+];
 
 /// Average slow-down of the plug by rough walls against planar ones (Sec. IV, "a factor of 3.7 on average").
 pub const ROUGH_SLOWDOWN: f64 = 3.7;

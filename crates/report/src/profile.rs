@@ -58,9 +58,15 @@ impl Figure for VelocityProfile {
                 ))
                 .map_err(err)?
                 .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x - 8, y), (x + 8, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x - 8, y), (x + 8, y)], colour.stroke_width(2))
+                });
             chart
-                .draw_series(s.points.iter().map(|p| Circle::new((p[0], p[1]), 3, colour.filled())))
+                .draw_series(
+                    s.points
+                        .iter()
+                        .map(|p| Circle::new((p[0], p[1]), 3, colour.filled())),
+                )
                 .map_err(err)?;
         }
         chart

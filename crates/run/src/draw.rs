@@ -13,16 +13,28 @@ pub fn profile_figure(dir: &Path) -> Result<plugflow_report::profile::VelocityPr
     use plugflow_report::profile::{SpeciesProfile, VelocityProfile};
     let scene = Scene::load(&dir.join("scene.toml"), &[])?;
     let path = dir.join("profile.csv");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let mut species: Vec<SpeciesProfile> = Vec::new();
     for (n, line) in text.lines().enumerate() {
         if line.starts_with('#') || line.starts_with("species,") {
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
-        let bad = || anyhow::anyhow!("{}: line {}: expected species,y,density,vx,...", path.display(), n + 1);
+        let bad = || {
+            anyhow::anyhow!(
+                "{}: line {}: expected species,y,density,vx,...",
+                path.display(),
+                n + 1
+            )
+        };
         let (name, y, density, vx) = match f.as_slice() {
-            [name, y, density, vx, ..] => (*name, y.parse::<f64>()?, density.parse::<f64>()?, vx.parse::<f64>()?),
+            [name, y, density, vx, ..] => (
+                *name,
+                y.parse::<f64>()?,
+                density.parse::<f64>()?,
+                vx.parse::<f64>()?,
+            ),
             _ => return Err(bad()),
         };
         if density <= 0.0 || !vx.is_finite() {
@@ -109,4 +121,3 @@ pub fn walls_figure(scene: &Scene, relax: u64, slice: f64) -> Result<WallSlice> 
         y_range: (0.0, top),
     })
 }
-

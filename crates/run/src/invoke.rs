@@ -38,7 +38,8 @@ pub fn advance(
     ] {
         signal_hook::flag::register_conditional_shutdown(signal, 128 + signal, asked.clone())
             .context("installing the signal handlers")?;
-        signal_hook::flag::register(signal, asked.clone()).context("installing the signal handlers")?;
+        signal_hook::flag::register(signal, asked.clone())
+            .context("installing the signal handlers")?;
         signal_hook::flag::register_usize(signal, stop.clone(), signal as usize)
             .context("installing the signal handlers")?;
     }
@@ -117,4 +118,3 @@ fn check_memory(scene: &Scene) -> Result<()> {
     }
     Ok(())
 }
-

@@ -31,20 +31,30 @@ pub fn migrate(dir: &Path) -> Result<Migrated> {
     // A run being written is not migrated under its writer (whose next checkpoint rewrites the manifest); no
     // lock file is left behind in a directory that had none.
     if let Some(holder) = rundir::holder(dir) {
-        anyhow::bail!("{} is being written by {holder}; migrate it when that has ended", dir.display());
+        anyhow::bail!(
+            "{} is being written by {holder}; migrate it when that has ended",
+            dir.display()
+        );
     }
     let scene_path = dir.join("scene.toml");
     let text = std::fs::read_to_string(&scene_path)
         .with_context(|| format!("reading {}", scene_path.display()))?;
-    let sha: String = Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
+    let sha: String = Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     ensure!(
         manifest.scene_sha256.is_empty() || sha == manifest.scene_sha256,
         "{} is not the scene this run ran (SHA-256 {sha}, the manifest has {}); nothing was changed",
         scene_path.display(),
         manifest.scene_sha256
     );
-    let scene = Scene::from_toml(&text, &scene_path, &[])
-        .with_context(|| format!("{}: this plugflow cannot read the run's scene", dir.display()))?;
+    let scene = Scene::from_toml(&text, &scene_path, &[]).with_context(|| {
+        format!(
+            "{}: this plugflow cannot read the run's scene",
+            dir.display()
+        )
+    })?;
     manifest.run = Some(scene.facts());
     rundir::write_atomic(&path, manifest.to_json().as_bytes())?;
     Ok(Migrated::Added)

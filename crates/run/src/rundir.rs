@@ -12,7 +12,11 @@ use plugflow_sim::run::RunSummary;
 use plugflow_sim::thermo::ThermoSample;
 
 fn temperature_indices(scene: &Scene) -> Vec<usize> {
-    scene.temperature_columns().into_iter().map(|(k, _)| k).collect()
+    scene
+        .temperature_columns()
+        .into_iter()
+        .map(|(k, _)| k)
+        .collect()
 }
 
 pub struct RunDir {
@@ -95,12 +99,15 @@ impl RunDir {
             .append(true)
             .open(&path)
             .with_context(|| format!("opening {}", path.display()))?;
-        Ok((Self {
-            dir: dir.to_path_buf(),
-            thermo: BufWriter::new(file),
-            bounce_columns: scene.walls.is_some(),
-            temperatures: temperature_indices(scene),
-        }, kept_rows))
+        Ok((
+            Self {
+                dir: dir.to_path_buf(),
+                thermo: BufWriter::new(file),
+                bounce_columns: scene.walls.is_some(),
+                temperatures: temperature_indices(scene),
+            },
+            kept_rows,
+        ))
     }
 
     /// Removes the summary of the run as it stood, once the resumed loop is about to change it.
@@ -181,7 +188,8 @@ impl RunDir {
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so readers see the old file or the new one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    plugflow_schema::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+    plugflow_schema::write_atomic(path, bytes)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// The lock file of a run directory: held (an advisory lock, released by the system however the process ends)
@@ -233,10 +241,19 @@ pub fn lock(dir: &Path) -> Result<DirLock> {
 /// Who holds the lock of the run directory `dir`, if a process does (the run is being written now).
 pub fn holder(dir: &Path) -> Option<String> {
     let path = dir.join(LOCK);
-    let file = fs::OpenOptions::new().read(true).write(true).open(&path).ok()?;
+    let file = fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(&path)
+        .ok()?;
     match file.try_lock() {
         Ok(()) => None,
-        Err(_) => Some(fs::read_to_string(&path).unwrap_or_default().trim().to_string()),
+        Err(_) => Some(
+            fs::read_to_string(&path)
+                .unwrap_or_default()
+                .trim()
+                .to_string(),
+        ),
     }
 }
 
@@ -254,7 +271,9 @@ const RUN_FILES: [&str; 6] = [
 pub enum Occupant {
     Nothing,
     /// A run, or what is left of one; with the step of its checkpoint, if it has one.
-    Run { step: Option<u64> },
+    Run {
+        step: Option<u64>,
+    },
     /// Files that no run wrote: never replaced.
     Other(String),
 }
@@ -293,7 +312,8 @@ pub fn move_aside(dir: &Path) -> Result<PathBuf> {
     name.push(".replaced");
     let aside = dir.with_file_name(name);
     if aside.exists() {
-        fs::remove_dir_all(&aside).with_context(|| format!("removing the older {}", aside.display()))?;
+        fs::remove_dir_all(&aside)
+            .with_context(|| format!("removing the older {}", aside.display()))?;
     }
     fs::rename(dir, &aside)
         .with_context(|| format!("moving {} aside to {}", dir.display(), aside.display()))?;

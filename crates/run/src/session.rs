@@ -8,10 +8,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result};
 use plugflow_record::manifest::Manifest;
 use plugflow_record::writer::{Provenance, Recorder, RecorderState};
+use plugflow_sim::capture::{self, StressAverage};
 use plugflow_sim::profile::SlabProfile;
 use plugflow_sim::run::{Observer, RunState, RunSummary, continue_run, is_sample_step};
 use plugflow_sim::thermo::ThermoSample;
-use plugflow_sim::capture::{self, StressAverage};
 use plugflow_sim::{Engine, EngineState, Scene, checkpoint};
 use serde::{Deserialize, Serialize};
 
@@ -196,18 +196,25 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
     };
     let (mut engine, mut run_state, resumed, profile, stress, manifest, dir) = if how.resume {
         let path = out.join(CHECKPOINT);
-        let (header, state): (_, EngineState) = untouched(checkpoint::read(&path).map_err(Into::into))?;
+        let (header, state): (_, EngineState) =
+            untouched(checkpoint::read(&path).map_err(Into::into))?;
         untouched(check_continuable(scene, out, &header, &hash))?;
         let extra: Extra = untouched(
             serde_json::from_value(header.extra.clone())
                 .with_context(|| format!("{}: unreadable run state", path.display())),
         )?;
-        let mut manifest = untouched(Manifest::read(&out.join(MANIFEST)).map_err(anyhow::Error::msg))?;
+        let mut manifest =
+            untouched(Manifest::read(&out.join(MANIFEST)).map_err(anyhow::Error::msg))?;
         let keep = untouched(
             Recorder::check_resumable(out, &extra.recorder, header.step).map_err(Into::into),
         )?;
         let engine = untouched(Engine::restore(scene, state).map_err(Into::into))?;
-        let (dir, rows) = untouched(RunDir::reopen(out, scene, header.step, extra.recorder.thermo_rows))?;
+        let (dir, rows) = untouched(RunDir::reopen(
+            out,
+            scene,
+            header.step,
+            extra.recorder.thermo_rows,
+        ))?;
         let mut recorder = extra.recorder;
         // A run recorded before rows were counted and files checksummed: both are taken from what is there
         // now (checked for footers above), so that the next resume checks them all.
@@ -254,17 +261,27 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
         // Set-up first (a packing may jam, a checkpoint may not fit): an old run is moved aside only then.
         let engine = match how.initial {
             None => Engine::new(scene).map_err(anyhow::Error::from),
-            Some(path) => checkpoint::read(path).map_err(Into::into).and_then(|(_, state)| {
-                Engine::from_state(scene, state)
-                    .with_context(|| format!("starting from {}", path.display()))
-            }),
+            Some(path) => checkpoint::read(path)
+                .map_err(Into::into)
+                .and_then(|(_, state)| {
+                    Engine::from_state(scene, state)
+                        .with_context(|| format!("starting from {}", path.display()))
+                }),
         };
         // A run that is kept gets no error.txt of a set-up that never replaced it.
-        let engine = if replaces { untouched(engine)? } else { engine? };
+        let engine = if replaces {
+            untouched(engine)?
+        } else {
+            engine?
+        };
         if replaces {
             let aside = crate::rundir::move_aside(out)?;
             if !quiet {
-                eprintln!("moved the earlier run in {} to {}", out.display(), aside.display());
+                eprintln!(
+                    "moved the earlier run in {} to {}",
+                    out.display(),
+                    aside.display()
+                );
             }
             // The held lock went with the old run; this run takes the new directory's.
             lock = None;
@@ -303,7 +320,15 @@ pub fn execute(scene: &Scene, out: &Path, how: &Invocation) -> Result<RunSummary
                 );
             }
         }
-        (engine, RunState::default(), None, profile, StressAverage::default(), manifest, dir)
+        (
+            engine,
+            RunState::default(),
+            None,
+            profile,
+            StressAverage::default(),
+            manifest,
+            dir,
+        )
     };
     let _lock = lock;
     manifest

@@ -45,24 +45,36 @@ pub fn run(dir: &Path) -> Result<()> {
 pub fn verify(dir: &Path) -> Findings {
     let mut f = Findings::default();
     if !dir.is_dir() {
-        f.problems.push(format!("{}: not a run directory (it does not exist)", dir.display()));
+        f.problems.push(format!(
+            "{}: not a run directory (it does not exist)",
+            dir.display()
+        ));
         return f;
     }
     let manifest = match Manifest::read(&dir.join(MANIFEST)) {
         Ok(m) => m,
         Err(e) => {
-            f.problems.push(format!("{e} (without the manifest nothing else can be checked)"));
+            f.problems.push(format!(
+                "{e} (without the manifest nothing else can be checked)"
+            ));
             return f;
         }
     };
-    f.checked.push(format!("{MANIFEST}: readable, {} session(s)", manifest.sessions.len()));
+    f.checked.push(format!(
+        "{MANIFEST}: readable, {} session(s)",
+        manifest.sessions.len()
+    ));
     let finished = dir.join("summary.json").exists();
 
     match std::fs::read(dir.join("scene.toml")) {
         Ok(bytes) => {
-            let sha: String = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
+            let sha: String = Sha256::digest(&bytes)
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
             if sha == manifest.scene_sha256 {
-                f.checked.push("scene.toml: its SHA-256 is the manifest's".into());
+                f.checked
+                    .push("scene.toml: its SHA-256 is the manifest's".into());
             } else {
                 f.problems.push(format!(
                     "scene.toml: SHA-256 {sha} where the manifest has {} (edited or replaced after the run started)",
@@ -82,14 +94,19 @@ pub fn verify(dir: &Path) -> Findings {
     ));
     f.problems.extend(damaged.iter().map(|d| d.to_string()));
     if records.files.is_empty() && records.frames > 0 {
-        f.notes.push("the manifest lists no file checksums (a run recorded before they were kept)".into());
+        f.notes.push(
+            "the manifest lists no file checksums (a run recorded before they were kept)".into(),
+        );
     }
     for dataset in ["particles.parquet", "thermo.parquet"] {
         let Ok(parts) = reader::parts(&dir.join(dataset)) else {
             continue;
         };
         for part in parts {
-            let name = part.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = part
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             let relative = format!("{dataset}/{name}");
             if !records.files.is_empty() && !records.files.iter().any(|r| r.path == relative) {
                 f.notes.push(format!(
@@ -112,7 +129,9 @@ pub fn verify(dir: &Path) -> Findings {
                     records.step
                 ));
             } else {
-                f.checked.push(format!("trajectory.mcap: complete, chunk CRCs good, {frames} frames"));
+                f.checked.push(format!(
+                    "trajectory.mcap: complete, chunk CRCs good, {frames} frames"
+                ));
             }
         }
         Err(e) => {
@@ -152,7 +171,8 @@ pub fn verify(dir: &Path) -> Findings {
                     header.step, records.step
                 ));
             } else {
-                f.checked.push(format!("{CHECKPOINT}: checksum good, step {}", header.step));
+                f.checked
+                    .push(format!("{CHECKPOINT}: checksum good, step {}", header.step));
             }
         }
         Err(e) => f.problems.push(e.to_string()),
@@ -168,12 +188,16 @@ pub fn verify(dir: &Path) -> Findings {
                 let fields: Vec<&str> = line.trim_end().split(',').collect();
                 let numbers = fields.iter().all(|v| v.parse::<f64>().is_ok());
                 if whole && (fields.len() != columns || !numbers) {
-                    f.problems.push(format!("thermo.csv: line {} is not {columns} numbers", k + 2));
+                    f.problems.push(format!(
+                        "thermo.csv: line {} is not {columns} numbers",
+                        k + 2
+                    ));
                     break;
                 }
                 rows += usize::from(whole);
             }
-            f.checked.push(format!("thermo.csv: {rows} rows of {columns} numbers"));
+            f.checked
+                .push(format!("thermo.csv: {rows} rows of {columns} numbers"));
         }
         Err(e) => f.problems.push(format!("thermo.csv: {e}")),
     }
@@ -187,7 +211,8 @@ pub fn verify(dir: &Path) -> Findings {
             Err(e) => f.problems.push(format!("summary.json: {e}")),
         }
     } else {
-        f.notes.push("no summary.json: the run has not finished (or is going on)".into());
+        f.notes
+            .push("no summary.json: the run has not finished (or is going on)".into());
     }
     f
 }

@@ -91,7 +91,11 @@ pub fn columns(species: &[String], temperatures: &[(usize, String)], walls: bool
         c.push(column(&format!("kT_{name}"), Kind::F64, "energy"));
     }
     for name in species {
-        c.push(column(&format!("bounce_{name}"), Kind::U64, "1 (cumulative)"));
+        c.push(column(
+            &format!("bounce_{name}"),
+            Kind::U64,
+            "1 (cumulative)",
+        ));
     }
     if walls {
         for name in WALL_COLUMNS {

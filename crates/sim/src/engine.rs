@@ -7,10 +7,10 @@ use sha2::{Digest, Sha256};
 
 use crate::body::BodyForce;
 use crate::integrator::Integrator;
-use crate::scene::{Scene, Species};
-use crate::thermo::ThermoSample;
 use crate::packing::Packing;
 use crate::scene::NeighborRanges;
+use crate::scene::{Scene, Species};
+use crate::thermo::ThermoSample;
 use crate::walls::{self, BounceBack, WallLubrication};
 use crate::{SimError, init};
 
@@ -171,7 +171,12 @@ impl Engine {
         for &s in &p.species {
             match counts.get_mut(s as usize) {
                 Some(c) => *c += 1,
-                None => return Err(bad(format!("it has species {s}, the scene only {}", scene.species.len()))),
+                None => {
+                    return Err(bad(format!(
+                        "it has species {s}, the scene only {}",
+                        scene.species.len()
+                    )));
+                }
             }
         }
         for (sp, &n) in scene.species.iter().zip(&counts) {
@@ -353,17 +358,25 @@ impl Engine {
             .result()
             .add_stress(&self.list, p, classes, n, &mut out);
         if let Some(ext) = self.list.extended() {
-            self.colloid_point_forces
-                .result()
-                .add_stress(ext.with_points(), p, classes, n, &mut out);
+            self.colloid_point_forces.result().add_stress(
+                ext.with_points(),
+                p,
+                classes,
+                n,
+                &mut out,
+            );
             self.contact_forces
                 .add_stress(ext.between(), p, classes, n, &mut out);
         }
         if let Some(split) = &self.splitting {
             split.dpd.add_stress(&self.list, p, classes, n, &mut out);
             if let Some(ext) = self.list.extended() {
-                split.colloid_point.add_stress(ext.with_points(), p, classes, n, &mut out);
-                split.contact.add_stress(ext.between(), p, classes, n, &mut out);
+                split
+                    .colloid_point
+                    .add_stress(ext.with_points(), p, classes, n, &mut out);
+                split
+                    .contact
+                    .add_stress(ext.between(), p, classes, n, &mut out);
             }
         }
         if let (Some(lub), Some(w)) = (&self.wall_lubrication, &self.bounce) {
@@ -456,10 +469,24 @@ impl Engine {
         sweep.sweep(&self.list, uniform, dt, dpd, &mut split.dpd, &mut on_frozen);
         if let Some(ext) = self.list.extended() {
             let points = ext.with_points();
-            sweep.sweep(points, uniform, dt, dpd, &mut split.colloid_point, &mut on_frozen);
+            sweep.sweep(
+                points,
+                uniform,
+                dt,
+                dpd,
+                &mut split.colloid_point,
+                &mut on_frozen,
+            );
             let lubrication = |a, b, r2| contacts.friction(a, b, r2);
             let gaussian = Noise::Gaussian(noise);
-            sweep.sweep(ext.between(), gaussian, dt, lubrication, &mut split.contact, &mut on_frozen);
+            sweep.sweep(
+                ext.between(),
+                gaussian,
+                dt,
+                lubrication,
+                &mut split.contact,
+                &mut on_frozen,
+            );
         }
         split.on_points = on_points;
         if let Some(lub) = &mut self.wall_lubrication {
@@ -675,8 +702,8 @@ impl Engine {
                 continue;
             }
             let u = flow[s * bins + bin_of(p.pos[1][i])];
-            peculiar[s] += self.species[s].mass
-                * (0..3).map(|a| (p.vel[a][i] - u[a]).powi(2)).sum::<f64>();
+            peculiar[s] +=
+                self.species[s].mass * (0..3).map(|a| (p.vel[a][i] - u[a]).powi(2)).sum::<f64>();
         }
         let species_dof: Vec<usize> = (0..ns)
             .map(|s| {
@@ -693,7 +720,8 @@ impl Engine {
                 }
             })
             .collect();
-        let kt_peculiar = peculiar.iter().sum::<f64>() / species_dof.iter().sum::<usize>().max(1) as f64;
+        let kt_peculiar =
+            peculiar.iter().sum::<f64>() / species_dof.iter().sum::<usize>().max(1) as f64;
         ThermoSample {
             step: self.step,
             time: self.step as f64 * self.dt,

@@ -63,7 +63,11 @@ impl Scene {
                 .fold(0.0, f64::max)
         });
         let body_force = match &file.body_force {
-            Some(BodyForceSection::Constant { force, species, per }) => Some(BodyForceFacts {
+            Some(BodyForceSection::Constant {
+                force,
+                species,
+                per,
+            }) => Some(BodyForceFacts {
                 force: *force,
                 species: species.iter().filter_map(|s| index(s)).collect(),
                 per_mass: *per == ForcePer::Mass,
@@ -93,23 +97,40 @@ mod tests {
 
     #[test]
     fn the_facts_of_a_channel_scene_carry_its_defaults_resolved() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../pipelines/scenes/quick-suspension.toml");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../pipelines/scenes/quick-suspension.toml");
         let scene = Scene::load(&path, &[]).expect("scene");
         let facts = scene.facts();
         assert_eq!(facts.lengths, scene.simbox.lengths());
         assert_eq!(facts.equilibration_fraction, 0.5);
         let walls = facts.walls.as_ref().expect("walls");
-        assert_eq!((walls.topology.as_str(), walls.species.as_str()), ("planar", "wall"));
+        assert_eq!(
+            (walls.topology.as_str(), walls.species.as_str()),
+            ("planar", "wall")
+        );
         assert_eq!((walls.thickness, walls.wavelength), (1.0, None));
         // The colloid–wall DPD reaches a colloid centre R + r_c from the surface: the walls' reach.
         assert_eq!(facts.wall_reach, 1.25 + 1.0);
         let body = facts.body_force.as_ref().expect("driving");
-        assert_eq!((body.force, body.species.as_slice(), body.per_mass), ([0.12, 0.0, 0.0], &[0usize][..], false));
+        assert_eq!(
+            (body.force, body.species.as_slice(), body.per_mass),
+            ([0.12, 0.0, 0.0], &[0usize][..], false)
+        );
         let dpd = &facts.pairs[0];
-        assert_eq!((dpd.kind.as_str(), dpd.gap, dpd.a), ("dpd", 1.0, Some(25.0)));
-        assert!(facts.pairs.iter().any(|p| p.kind == "lubrication" && p.species == ["colloid", "wall"]));
+        assert_eq!(
+            (dpd.kind.as_str(), dpd.gap, dpd.a),
+            ("dpd", 1.0, Some(25.0))
+        );
+        assert!(
+            facts
+                .pairs
+                .iter()
+                .any(|p| p.kind == "lubrication" && p.species == ["colloid", "wall"])
+        );
         // A periodic fluid has no walls, no reach and no driving.
-        let fluid = Scene::load(&path.with_file_name("fluid.toml"), &[]).expect("fluid").facts();
+        let fluid = Scene::load(&path.with_file_name("fluid.toml"), &[])
+            .expect("fluid")
+            .facts();
         assert!(fluid.walls.is_none() && fluid.body_force.is_none() && fluid.wall_reach == 0.0);
     }
 }

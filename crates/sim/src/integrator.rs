@@ -20,7 +20,9 @@
 /// The integrators a scene can choose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Integrator {
-    GrootWarren { lambda: f64 },
+    GrootWarren {
+        lambda: f64,
+    },
     /// Velocity Verlet on the conservative forces, then the exact pairwise friction sweep (Shardlow's S1 order).
     Shardlow,
 }

@@ -16,11 +16,11 @@
 
 pub mod body;
 pub mod capture;
-mod describe;
-mod facts;
 pub mod checkpoint;
+mod describe;
 mod engine;
 mod error;
+mod facts;
 pub mod init;
 pub mod integrator;
 pub mod packing;

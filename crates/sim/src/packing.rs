@@ -117,8 +117,7 @@ pub fn pack(req: &PackingRequest) -> Result<Packing, PackingError> {
                 match &req.channel {
                     None => break p,
                     Some(c) => {
-                        if c.in_channel(p[0], p[1]) && c.nearest(p[0], p[1]).distance >= r
-                        {
+                        if c.in_channel(p[0], p[1]) && c.nearest(p[0], p[1]).distance >= r {
                             break p;
                         }
                     }
@@ -296,10 +295,7 @@ fn forces(
     }
     if let Some(c) = &req.channel {
         // Only centres between a wall and the ridge tops (plus a radius) can touch a surface.
-        let (lo, hi) = (
-            c.ridge_top() + contact,
-            c.ly - c.ridge_top() - contact,
-        );
+        let (lo, hi) = (c.ridge_top() + contact, c.ly - c.ridge_top() - contact);
         for (i, p) in x.iter().enumerate() {
             if p[1] > lo && p[1] < hi {
                 continue;
@@ -516,7 +512,8 @@ mod tests {
     fn pack_fraction(mut req: PackingRequest, phi: f64, what: &str) -> Packing {
         let [lx, _, lz] = req.simbox.lengths();
         let v = lx * lz * req.channel.expect("walls").mean_gap();
-        req.count = (phi * v / (4.0 / 3.0 * std::f64::consts::PI * 1.25f64.powi(3))).round() as usize;
+        req.count =
+            (phi * v / (4.0 / 3.0 * std::f64::consts::PI * 1.25f64.powi(3))).round() as usize;
         let p = pack(&req).unwrap_or_else(|e| panic!("{what}: {e}"));
         eprintln!(
             "{what}: {} colloids, φ_free {:.4}, φ_box {:.4}, {} iterations, Q6 {:.3}, {:.2} s",
@@ -534,7 +531,11 @@ mod tests {
 
     #[test]
     fn the_planar_channel_packs_to_phi_free_0_60() {
-        let p = pack_fraction(paper_channel(Topology::Planar, 12.0), 0.60, "planar φ_free 0.60");
+        let p = pack_fraction(
+            paper_channel(Topology::Planar, 12.0),
+            0.60,
+            "planar φ_free 0.60",
+        );
         assert!((p.phi_free - 0.60).abs() < 2e-3);
     }
 
@@ -550,7 +551,11 @@ mod tests {
                 if let Some(c) = &mut req.channel {
                     c.wavelength = lambda;
                 }
-                let phi = if t == Topology::Square && lambda == 2.5 { 0.55 } else { 0.60 };
+                let phi = if t == Topology::Square && lambda == 2.5 {
+                    0.55
+                } else {
+                    0.60
+                };
                 pack_fraction(req, phi, &format!("{t:?} λ = {lambda}"));
             }
         }

@@ -30,7 +30,7 @@ pub fn block_estimate(values: &[f64], blocks: usize) -> Estimate {
     } else {
         values.iter().sum::<f64>() / n as f64
     };
-    let per = if blocks == 0 { 0 } else { n / blocks };
+    let per = n.checked_div(blocks).unwrap_or(0);
     let stderr = if per == 0 || blocks < 2 {
         f64::NAN
     } else {

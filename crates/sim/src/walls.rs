@@ -106,7 +106,8 @@ impl BounceBack {
     /// both surfaces.
     fn allowed(&self, x: f64, y: f64, r: f64) -> bool {
         let c = &self.channel;
-        c.in_channel(x, y) && (r == 0.0 || c.nearest(x, y).distance >= r * (1.0 - CONTACT_TOLERANCE))
+        c.in_channel(x, y)
+            && (r == 0.0 || c.nearest(x, y).distance >= r * (1.0 - CONTACT_TOLERANCE))
     }
 
     pub fn channel(&self) -> &Channel {
@@ -187,7 +188,11 @@ impl BounceBack {
                 let near = c.nearest(old[0], old[1]);
                 let (ex, ey) = (old[0] - near.point[0], old[1] - near.point[1]);
                 let len = (ex * ex + ey * ey).sqrt().max(1e-12);
-                let sign = if c.in_channel(old[0], old[1]) { 1.0 } else { -1.0 };
+                let sign = if c.in_channel(old[0], old[1]) {
+                    1.0
+                } else {
+                    -1.0
+                };
                 let lift = radius * (1.0 + 1e-9);
                 [
                     near.point[0] + sign * ex / len * lift,
@@ -225,7 +230,11 @@ pub struct WallLubrication {
 
 impl WallLubrication {
     /// None when no species lubricates against the wall.
-    pub fn new(channel: Channel, per_species: Vec<Option<Lubrication>>, radius: Vec<f64>) -> Option<Self> {
+    pub fn new(
+        channel: Channel,
+        per_species: Vec<Option<Lubrication>>,
+        radius: Vec<f64>,
+    ) -> Option<Self> {
         per_species.iter().any(Option::is_some).then(|| Self {
             channel,
             per_species,
@@ -256,7 +265,11 @@ impl WallLubrication {
             if gap >= lub.activation || near.distance <= 0.0 {
                 return None;
             }
-            let n = [(x - near.point[0]) / near.distance, (y - near.point[1]) / near.distance, 0.0];
+            let n = [
+                (x - near.point[0]) / near.distance,
+                (y - near.point[1]) / near.distance,
+                0.0,
+            ];
             Some((i, lub, n, gap, near.distance, (y > 0.5 * c.ly) as usize))
         })
     }
@@ -306,7 +319,10 @@ impl WallLubrication {
         last.clear();
         for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species) {
             let w = inv_mass[p.species[i] as usize];
-            let friction = PairFriction { zeta: lub.friction(gap), kt: 0.5 * lub.two_kt };
+            let friction = PairFriction {
+                zeta: lub.friction(gap),
+                kt: 0.5 * lub.two_kt,
+            };
             let mut v = sweep.velocity(i);
             let u = n[0] * v[0] + n[1] * v[1];
             let dp = friction.impulse(u, w, dt, noise.gaussian(p.id[i], WALL_KEY));
@@ -335,6 +351,9 @@ impl WallLubrication {
 
     /// Σ r·F of the last forces (their part of the virial).
     pub fn virial(&self) -> f64 {
-        self.last.iter().map(|(_, f, r)| f[0] * r[0] + f[1] * r[1] + f[2] * r[2]).sum()
+        self.last
+            .iter()
+            .map(|(_, f, r)| f[0] * r[0] + f[1] * r[1] + f[2] * r[2])
+            .sum()
     }
 }

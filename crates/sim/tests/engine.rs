@@ -251,24 +251,39 @@ fn a_suspension_conserves_momentum_and_restarts_bit_for_bit() {
             }
             r
         });
-    assert_eq!(straight.state_sha256(), resumed.state_sha256(), "restart on 1 thread vs straight on 2");
+    assert_eq!(
+        straight.state_sha256(),
+        resumed.state_sha256(),
+        "restart on 1 thread vs straight on 2"
+    );
 }
 
 #[test]
 fn suspension_stress_classes_sum_to_minus_the_virial() {
     let s = suspension(&[]);
     let e = run(&s, 2);
-    assert_eq!(e.stress_classes(), ["fluid_fluid", "fluid_colloid", "colloid_colloid"]);
+    assert_eq!(
+        e.stress_classes(),
+        ["fluid_fluid", "fluid_colloid", "colloid_colloid"]
+    );
     let stress = e.particle_stress();
     let trace: f64 = stress.iter().flatten().map(|t| t[0] + t[1] + t[2]).sum();
     let thermo = e.thermo();
     let n = e.particles().len() as f64;
     let virial = 3.0 * 1000.0 * thermo.pressure - 3.0 * (n - 1.0) * thermo.kt;
-    assert!((trace + virial).abs() < 1e-9 * virial.abs(), "Σ trace S = {trace}, −virial = {}", -virial);
+    assert!(
+        (trace + virial).abs() < 1e-9 * virial.abs(),
+        "Σ trace S = {trace}, −virial = {}",
+        -virial
+    );
     // Every class carries stress: the colloid classes are not silently empty.
     for (k, class) in stress.iter().enumerate() {
         let t: f64 = class.iter().map(|t| t[0] + t[1] + t[2]).sum();
-        assert!(t.abs() > 1.0, "class {} has trace {t}", e.stress_classes()[k]);
+        assert!(
+            t.abs() > 1.0,
+            "class {} has trace {t}",
+            e.stress_classes()[k]
+        );
     }
 }
 
@@ -283,10 +298,14 @@ fn a_suspension_past_its_time_step_limit_stops_with_the_step_and_the_cause() {
         "output.sample_interval=1",
     ]);
     let mut e = Engine::new(&s).expect("engine");
-    let err = plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
+    let err =
+        plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
     let msg = err.to_string();
     eprintln!("{msg}");
-    assert!(msg.contains("unstable at step") && msg.contains("reduce run.dt"), "{msg}");
+    assert!(
+        msg.contains("unstable at step") && msg.contains("reduce run.dt"),
+        "{msg}"
+    );
     assert!(
         msg.contains("colloid") || msg.contains("non-finite") || msg.contains("ran away"),
         "the cause is named: {msg}"
@@ -312,7 +331,10 @@ fn a_force_per_unit_mass_gives_each_species_its_mass_times_the_impulse() {
         let e = run(&s, 2);
         let expected = 0.05 * t(&s) * (nf * s.species[0].mass + nc * colloid_weight.unwrap_or(mc));
         let p = e.thermo().momentum[0];
-        assert!((p - expected).abs() < 1e-9 * expected, "per {per}: P_x = {p} vs {expected}");
+        assert!(
+            (p - expected).abs() < 1e-9 * expected,
+            "per {per}: P_x = {p} vs {expected}"
+        );
     }
     let bad = Scene::from_toml(
         SUSPENSION,
@@ -334,11 +356,22 @@ fn a_force_per_unit_mass_gives_each_species_its_mass_times_the_impulse() {
 /// lubrication with its noise, and the double layer).
 #[test]
 fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_restart() {
-    for s in [scene(&["integrator.kind=shardlow", "run.steps=200"]), suspension(&["integrator.kind=shardlow"])] {
+    for s in [
+        scene(&["integrator.kind=shardlow", "run.steps=200"]),
+        suspension(&["integrator.kind=shardlow"]),
+    ] {
         let one = run(&s, 1);
         let two = run(&s, 2);
-        assert_eq!(one.state_sha256(), two.state_sha256(), "{}", s.path.display());
-        assert!(one.neighbor_list().builds() > 3, "the test must cross list rebuilds");
+        assert_eq!(
+            one.state_sha256(),
+            two.state_sha256(),
+            "{}",
+            s.path.display()
+        );
+        assert!(
+            one.neighbor_list().builds() > 3,
+            "the test must cross list rebuilds"
+        );
         let resumed = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
@@ -354,9 +387,20 @@ fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_r
                 }
                 r
             });
-        assert_eq!(one.state_sha256(), resumed.state_sha256(), "restart: {}", s.path.display());
+        assert_eq!(
+            one.state_sha256(),
+            resumed.state_sha256(),
+            "restart: {}",
+            s.path.display()
+        );
         // Another integrator gives another trajectory: the sweep is not silently skipped.
-        let other = run(&Scene { integrator: plugflow_sim::integrator::Integrator::GrootWarren { lambda: 0.5 }, ..s.clone() }, 2);
+        let other = run(
+            &Scene {
+                integrator: plugflow_sim::integrator::Integrator::GrootWarren { lambda: 0.5 },
+                ..s.clone()
+            },
+            2,
+        );
         assert_ne!(one.state_sha256(), other.state_sha256());
     }
 }
@@ -369,12 +413,20 @@ fn the_splitting_integrator_conserves_momentum_and_its_stress_sums_to_the_virial
     let s = suspension(&["integrator.kind=shardlow"]);
     let e = run(&s, 2);
     let thermo = e.thermo();
-    assert!(thermo.momentum.iter().all(|v| v.abs() < 1e-10), "momentum {:?}", thermo.momentum);
+    assert!(
+        thermo.momentum.iter().all(|v| v.abs() < 1e-10),
+        "momentum {:?}",
+        thermo.momentum
+    );
     let stress = e.particle_stress();
     let trace: f64 = stress.iter().flatten().map(|t| t[0] + t[1] + t[2]).sum();
     let n = e.particles().len() as f64;
     let virial = 3.0 * 1000.0 * thermo.pressure - 3.0 * (n - 1.0) * thermo.kt;
-    assert!((trace + virial).abs() < 1e-9 * virial.abs(), "Σ trace S = {trace}, −virial = {}", -virial);
+    assert!(
+        (trace + virial).abs() < 1e-9 * virial.abs(),
+        "Σ trace S = {trace}, −virial = {}",
+        -virial
+    );
     // The colloid–colloid class holds the lubrication impulses of the sweep as well as the double layer.
     let colloid_colloid: f64 = stress[2].iter().map(|t| t[0] + t[1] + t[2]).sum();
     assert!(colloid_colloid.abs() > 1.0);
@@ -395,14 +447,19 @@ fn the_splitting_integrator_is_stable_where_velocity_verlet_blows_up() {
     ]);
     let mut e = Engine::new(&s).expect("engine");
     let mut kt = vec![Vec::new(); 2];
-    let summary = plugflow_sim::run::run_with(&mut e, &s, &mut plugflow_sim::run::Quiet, &mut |e: &Engine| {
-        if e.step_count() > 400 && e.step_count() % 10 == 0 {
-            let t = e.thermo();
-            for (k, v) in kt.iter_mut().enumerate() {
-                v.push(t.species_kt[k]);
+    let summary = plugflow_sim::run::run_with(
+        &mut e,
+        &s,
+        &mut plugflow_sim::run::Quiet,
+        &mut |e: &Engine| {
+            if e.step_count() > 400 && e.step_count().is_multiple_of(10) {
+                let t = e.thermo();
+                for (k, v) in kt.iter_mut().enumerate() {
+                    v.push(t.species_kt[k]);
+                }
             }
-        }
-    })
+        },
+    )
     .expect("stable at Δt = 0.05");
     assert_eq!(summary.steps, 2000);
     for (name, v) in ["fluid", "colloid"].iter().zip(&kt) {

@@ -222,7 +222,11 @@ fn colloid_channel(topology: &str) -> Scene {
 fn no_colloid_centre_ever_comes_closer_to_a_surface_than_its_radius() {
     for topology in TOPOLOGIES {
         let s = colloid_channel(topology);
-        let colloid = s.species.iter().position(|sp| sp.radius > 0.0).expect("colloids") as u16;
+        let colloid = s
+            .species
+            .iter()
+            .position(|sp| sp.radius > 0.0)
+            .expect("colloids") as u16;
         let mut e = Engine::new(&s).expect("engine");
         let c = channel(&e);
         for step in 1..=s.steps {
@@ -231,11 +235,15 @@ fn no_colloid_centre_ever_comes_closer_to_a_surface_than_its_radius() {
             for i in 0..p.len() {
                 let (x, y) = (p.pos[0][i], p.pos[1][i]);
                 if p.species[i] == 0 {
-                    assert!(c.in_channel(x, y), "{topology}, step {step}: fluid in a wall");
+                    assert!(
+                        c.in_channel(x, y),
+                        "{topology}, step {step}: fluid in a wall"
+                    );
                 } else if p.species[i] == colloid {
                     let d = c.nearest(x, y).distance;
                     assert!(
-                        c.in_channel(x, y) && d >= 1.25 * (1.0 - plugflow_sim::walls::CONTACT_TOLERANCE),
+                        c.in_channel(x, y)
+                            && d >= 1.25 * (1.0 - plugflow_sim::walls::CONTACT_TOLERANCE),
                         "{topology}, step {step}: colloid {} at ({x}, {y}) is {d} from the surface",
                         p.id[i]
                     );
@@ -243,9 +251,15 @@ fn no_colloid_centre_ever_comes_closer_to_a_surface_than_its_radius() {
             }
         }
         let bounced = e.bounce_backs()[colloid as usize];
-        eprintln!("{topology}: {bounced} colloid bounce-backs, {} fluid", e.bounce_backs()[0]);
+        eprintln!(
+            "{topology}: {bounced} colloid bounce-backs, {} fluid",
+            e.bounce_backs()[0]
+        );
         // Meaningful only if colloids did reach the surface.
-        assert!(bounced > 10, "{topology}: only {bounced} colloid bounce-backs");
+        assert!(
+            bounced > 10,
+            "{topology}: only {bounced} colloid bounce-backs"
+        );
         assert!(e.find_non_finite().is_none());
     }
 }
@@ -254,13 +268,20 @@ fn no_colloid_centre_ever_comes_closer_to_a_surface_than_its_radius() {
 fn suspension_runs_are_identical_for_one_and_two_threads() {
     let s = colloid_channel("sawtooth");
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
         pool.install(|| {
             let mut e = Engine::new(&s).expect("engine");
             for _ in 0..200 {
                 e.step();
             }
-            (e.state_sha256(), e.bounce_backs().to_vec(), e.thermo().pressure.to_bits())
+            (
+                e.state_sha256(),
+                e.bounce_backs().to_vec(),
+                e.thermo().pressure.to_bits(),
+            )
         })
     };
     assert_eq!(run(1), run(2));
@@ -274,10 +295,13 @@ fn bounce_backs_past_the_limit_stop_the_run_naming_the_species() {
     s.max_bounce_rate = 0.01;
     s.output.thermo_interval = 50;
     let mut e = Engine::new(&s).expect("engine");
-    let err = plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
+    let err =
+        plugflow_sim::run::run(&mut e, &s, &mut plugflow_sim::run::Quiet).expect_err("must fail");
     let msg = err.to_string();
     assert!(
-        msg.contains("unstable at step 50") && msg.contains("near-wall fluid particle") && msg.contains("run.max_bounce_rate"),
+        msg.contains("unstable at step 50")
+            && msg.contains("near-wall fluid particle")
+            && msg.contains("run.max_bounce_rate"),
         "{msg}"
     );
 }
