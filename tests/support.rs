@@ -77,13 +77,9 @@ pub fn lammps_reference_in(file: &str, dt: f64) -> Reference {
 /// Least-squares polynomial of degree `degree` through the points (x, y): coefficients c with
 /// y ≈ Σ_k c_k x^k, from an SVD of the Vandermonde matrix.
 pub fn polyfit(x: &[f64], y: &[f64], degree: usize) -> Vec<f64> {
-    let a = nalgebra::DMatrix::from_fn(x.len(), degree + 1, |i, k| x[i].powi(k as i32));
-    let b = nalgebra::DVector::from_column_slice(y);
-    let c = a
-        .svd(true, true)
-        .solve(&b, 1e-12)
-        .unwrap_or_else(|e| panic!("least squares: {e}"));
-    c.iter().copied().collect()
+    plugflow_analysis::fit::polynomial("validation fit", x, y, degree)
+        .unwrap_or_else(|e| panic!("least squares: {e}"))
+        .coefficients
 }
 
 /// Mean and standard error of independent estimates (one per block).
@@ -118,16 +114,10 @@ fn measure_reverse_poiseuille() -> ViscosityEstimate {
     let (rho, g) = (3.0, 0.03);
     let blocks = profile_blocks(&s, 5, 0.5, &mut |_| {}).blocks;
     let eta_of = |prof: &SlabProfile| {
-        let rows = prof.rows(0, 1.0);
-        let half = rows.len() / 2;
-        let d = 0.5 * ly;
-        let (q, u): (Vec<f64>, Vec<f64>) = (0..half)
-            .map(|k| {
-                let y = rows[k].y;
-                (y * (d - y), 0.5 * (rows[k].v[0] - rows[k + half].v[0]))
-            })
-            .unzip();
-        rho * g / (2.0 * polyfit(&q, &u, 1)[1])
+        let (y, vx): (Vec<f64>, Vec<f64>) = prof.rows(0, 1.0).iter().map(|r| (r.y, r.v[0])).unzip();
+        plugflow_analysis::fit::reverse_poiseuille_viscosity(&y, &vx, ly, rho, g)
+            .unwrap_or_else(|e| panic!("reverse Poiseuille: {e}"))
+            .0
     };
     let per: Vec<f64> = blocks.iter().map(eta_of).collect();
     let (_, stderr) = mean_and_stderr(&per);

@@ -153,3 +153,35 @@ fn finite_pairs(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
         .map(|(a, b)| (*a, *b))
         .unzip()
 }
+
+/// Shear viscosity from the steady velocity profile of reverse-Poiseuille flow (Backer et al., J. Chem. Phys.
+/// 122, 154503 (2005)): +g x̂ in the lower half of a periodic box of height L_y, −g x̂ in the upper, so that
+/// v_x(y) = (ρg / 2η)·y·(d − y) on [0, d] and its mirror image on [d, 2d], d = L_y/2. With the halves folded,
+/// u(y) = [v(y) − v(y + d)] / 2, a line u = A·y·(d − y) + B gives η = ρg / (2A); its error is that of A from the
+/// line's residuals. `y` and `vx` are the bins of the whole box, in order, an even number of them.
+pub fn reverse_poiseuille_viscosity(
+    y: &[f64],
+    vx: &[f64],
+    ly: f64,
+    rho: f64,
+    g: f64,
+) -> Result<(f64, f64)> {
+    let half = y.len() / 2;
+    let d = 0.5 * ly;
+    let (q, u): (Vec<f64>, Vec<f64>) = (0..half)
+        .map(|k| (y[k] * (d - y[k]), 0.5 * (vx[k] - vx[k + half])))
+        .unzip();
+    let line = polynomial("reverse-Poiseuille profile", &q, &u, 1)?;
+    let a = line.coefficients[1];
+    let n = q.len() as f64;
+    let mean_q = q.iter().sum::<f64>() / n;
+    let sxx: f64 = q.iter().map(|x| (x - mean_q).powi(2)).sum();
+    let ss: f64 = q
+        .iter()
+        .zip(&u)
+        .map(|(&x, &y)| (y - line.eval(x)).powi(2))
+        .sum();
+    let a_err = (ss / (n - 2.0) / sxx).sqrt();
+    let eta = rho * g / (2.0 * a);
+    Ok((eta, eta * a_err / a.abs()))
+}

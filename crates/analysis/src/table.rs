@@ -291,3 +291,57 @@ pub fn read_columns(path: &Path) -> Result<BTreeMap<String, Vec<f64>>> {
     }
     Ok(columns)
 }
+
+/// One row of a run's `profile.csv` (docs/outputs.md): the run-time slab profile of one mobile species.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileRow {
+    pub species: String,
+    /// Bin centre, r_c.
+    pub y: f64,
+    /// r_c⁻³; 0 in a bin inside the walls.
+    pub density: f64,
+    /// Mean velocity, r_c/τ (NaN in an empty bin).
+    pub v: [f64; 3],
+    pub kt: f64,
+}
+
+/// The rows of a run's `profile.csv`, read with polars' CSV reader (its `#` comment line skipped).
+pub fn read_profile(path: &Path) -> Result<Vec<ProfileRow>> {
+    let fail = crate::run::polars_error(path);
+    let df = CsvReadOptions::default()
+        .with_has_header(true)
+        .with_parse_options(CsvParseOptions::default().with_comment_prefix(Some("#")))
+        .try_into_reader_with_file_path(Some(path.to_path_buf()))
+        .map_err(&fail)?
+        .finish()
+        .map_err(&fail)?;
+    let species = df
+        .column("species")
+        .map_err(&fail)?
+        .cast(&DataType::String)
+        .map_err(&fail)?;
+    let species: Vec<String> = species
+        .str()
+        .map_err(&fail)?
+        .iter()
+        .map(|s| s.unwrap_or("").to_string())
+        .collect();
+    let number = |name: &str| crate::bins::column_f64(&df, name).map_err(&fail);
+    let (y, density, vx, vy, vz, kt) = (
+        number("y")?,
+        number("density")?,
+        number("vx")?,
+        number("vy")?,
+        number("vz")?,
+        number("kT")?,
+    );
+    Ok((0..df.height())
+        .map(|i| ProfileRow {
+            species: species[i].clone(),
+            y: y[i],
+            density: density[i],
+            v: [vx[i], vy[i], vz[i]],
+            kt: kt[i],
+        })
+        .collect())
+}

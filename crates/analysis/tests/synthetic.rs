@@ -87,6 +87,7 @@ fn write_run(dir: &Path, field: &Field, frames: usize, colloids: &[f64]) -> Path
             species: vec![0],
             per_mass: false,
         }),
+        reverse_poiseuille: None,
         pairs: Vec::new(),
         wall_reach: 0.0,
     });

@@ -354,7 +354,7 @@ fn run(cli: Cli) -> Result<()> {
             action: ReportAction::All { plan },
         } => page::write_all(&Plan::load(&plan)?),
         Command::DrawProfile { dir, out } => {
-            let figure = draw::profile_figure(&dir)?;
+            let figure = plugflow_pipeline::profile::figure(&dir)?;
             let written = plugflow_report::save(&figure, &out)?;
             eprintln!(
                 "wrote {} and {}",

@@ -13,6 +13,7 @@ pub mod figures;
 pub mod format;
 pub mod page;
 pub mod pipeline;
+pub mod profile;
 pub mod scan;
 pub mod slurm;
 pub mod study;

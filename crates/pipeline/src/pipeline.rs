@@ -15,6 +15,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail, ensure};
+use plugflow_analysis::BinSpec;
+use plugflow_analysis::channel::ChannelSpec;
 use serde::{Deserialize, Serialize};
 
 use crate::figures;
@@ -78,20 +80,23 @@ pub struct AnalysisSettings {
 }
 
 impl Default for AnalysisSettings {
+    /// The analysis's own defaults (its specs'), so a pipeline without `[analysis]` analyses as `plugflow analyze
+    /// channel` without options does.
     fn default() -> Self {
+        let (bins, channel) = (BinSpec::default(), ChannelSpec::default());
         Self {
-            width: 2.5,
-            offset: 0.0,
+            width: bins.width,
+            offset: bins.offset,
             kinetic: "relative".into(),
-            blocks: 10,
-            factor: 0.95,
-            plug_tolerance: 0.05,
-            min_plug_fraction: 0.25,
+            blocks: bins.blocks,
+            factor: channel.factor,
+            plug_tolerance: channel.plug_tolerance,
+            min_plug_fraction: channel.min_plug_fraction,
             window: "steady".into(),
             criterion: "velocity".into(),
-            shear_rate_fraction: 0.1,
-            from: None,
-            to: None,
+            shear_rate_fraction: channel.shear_rate_fraction,
+            from: bins.from,
+            to: bins.to,
             criteria: Vec::new(),
             kinetic_frames: Vec::new(),
             common_window: None,
@@ -1041,6 +1046,15 @@ mod tests {
             "{sweep_line}"
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_pipeline_without_analysis_settings_analyses_as_the_analysis_does_by_default() {
+        let args = AnalysisSettings::default().args();
+        let (bins, channel) =
+            plugflow_analysis::options::channel_specs(&args).expect("the analysis's own options");
+        assert_eq!(bins, BinSpec::default());
+        assert_eq!(channel, ChannelSpec::default());
     }
 
     #[test]

@@ -53,80 +53,23 @@ fn json(path: &Path) -> Result<serde_json::Value> {
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
-/// Viscosity of a reverse-Poiseuille run from its `profile.csv`: the halves folded, u(y) = [v(y) − v(y + d)]/2
-/// fitted to A·y·(d − y) + B, η = ρg/(2A), with the error of A from the fit's residuals.
+/// Viscosity of a reverse-Poiseuille run from its `profile.csv` ([`plugflow_analysis::fit::reverse_poiseuille_viscosity`]),
+/// with g and the fluid's mass density from the run's manifest.
 fn reverse_poiseuille_viscosity(dir: &Path) -> Result<Measured> {
-    let scene: toml::Table = toml::from_str(&std::fs::read_to_string(dir.join("scene.toml"))?)?;
-    let g = scene
-        .get("body_force")
-        .and_then(|b| b.get("g"))
-        .and_then(|g| g.as_float())
+    let run = Run::open(dir)?;
+    let facts = plugflow_schema::Manifest::read(&dir.join("manifest.json"))
+        .map_err(anyhow::Error::msg)?
+        .run;
+    let g = facts
+        .and_then(|f| f.reverse_poiseuille)
         .context("the fluid scan scene needs a reverse-poiseuille body force with g")?;
-    let species = scene
-        .get("species")
-        .and_then(|s| s.as_array())
-        .context("no species")?;
-    let s0 = &species[0];
-    let rho = s0
-        .get("number_density")
-        .and_then(|v| v.as_float())
-        .unwrap_or(3.0)
-        * s0.get("mass").and_then(|v| v.as_float()).unwrap_or(1.0);
-    let ly = scene
-        .get("box")
-        .and_then(|b| b.get("lengths"))
-        .and_then(|l| l.as_array())
-        .and_then(|l| l.get(1))
-        .and_then(|v| v.as_float())
-        .context("no box.lengths")?;
-    let text = std::fs::read_to_string(dir.join("profile.csv"))?;
-    let mut rows: Vec<(f64, f64)> = Vec::new();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<&str> = lines
-        .next()
-        .context("empty profile.csv")?
-        .split(',')
-        .collect();
-    let (iy, iv) = (
-        header
-            .iter()
-            .position(|h| *h == "y")
-            .context("no y column")?,
-        header
-            .iter()
-            .position(|h| *h == "vx")
-            .context("no vx column")?,
-    );
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        rows.push((f[iy].parse()?, f[iv].parse()?));
-    }
-    let half = rows.len() / 2;
-    let d = 0.5 * ly;
-    let (q, u): (Vec<f64>, Vec<f64>) = (0..half)
-        .map(|k| {
-            (
-                rows[k].0 * (d - rows[k].0),
-                0.5 * (rows[k].1 - rows[k + half].1),
-            )
-        })
-        .unzip();
-    let line = plugflow_analysis::fit::polynomial("reverse-Poiseuille profile", &q, &u, 1)?;
-    let a = line.coefficients[1];
-    let n = q.len() as f64;
-    let mean_q = q.iter().sum::<f64>() / n;
-    let sxx: f64 = q.iter().map(|x| (x - mean_q).powi(2)).sum();
-    let ss: f64 = q
-        .iter()
-        .zip(&u)
-        .map(|(&x, &y)| (y - line.eval(x)).powi(2))
-        .sum();
-    let a_err = (ss / (n - 2.0) / sxx).sqrt();
-    let eta = rho * g / (2.0 * a);
-    Ok(Measured {
-        value: eta,
-        err: eta * a_err / a.abs(),
-    })
+    let fluid = run.species.first().context("no species")?;
+    let rho = fluid.mass * fluid.particles as f64 / run.free_volume;
+    let rows = plugflow_analysis::table::read_profile(&dir.join("profile.csv"))?;
+    let (y, vx): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r.y, r.v[0])).unzip();
+    let (value, err) =
+        plugflow_analysis::fit::reverse_poiseuille_viscosity(&y, &vx, run.lengths[1], rho, g)?;
+    Ok(Measured { value, err })
 }
 
 fn plug_velocity(plan: &Plan, dir: &Path) -> Result<Measured> {

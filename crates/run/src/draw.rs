@@ -1,71 +1,9 @@
-//! The figures a run directory or a scene gives without an analysis: a slice through a scene's lower wall
-//! after a short relaxation, and the run-time velocity profile of `profile.csv`.
-
-use std::path::Path;
+//! The figure a scene gives without a run: a slice through its lower wall after a short relaxation
+//! (`plugflow draw-walls`).
 
 use anyhow::{Context, Result};
 use plugflow_report::walls::{SpeciesPoints, WallSlice};
 use plugflow_sim::{Engine, Scene};
-
-/// The velocity profiles of a run directory's `profile.csv` (columns species, y, density, vx, ...), titled with
-/// its scene.
-pub fn profile_figure(dir: &Path) -> Result<plugflow_report::profile::VelocityProfile> {
-    use plugflow_report::profile::{SpeciesProfile, VelocityProfile};
-    let scene = Scene::load(&dir.join("scene.toml"), &[])?;
-    let path = dir.join("profile.csv");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut species: Vec<SpeciesProfile> = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        if line.starts_with('#') || line.starts_with("species,") {
-            continue;
-        }
-        let f: Vec<&str> = line.split(',').collect();
-        let bad = || {
-            anyhow::anyhow!(
-                "{}: line {}: expected species,y,density,vx,...",
-                path.display(),
-                n + 1
-            )
-        };
-        let (name, y, density, vx) = match f.as_slice() {
-            [name, y, density, vx, ..] => (
-                *name,
-                y.parse::<f64>()?,
-                density.parse::<f64>()?,
-                vx.parse::<f64>()?,
-            ),
-            _ => return Err(bad()),
-        };
-        if density <= 0.0 || !vx.is_finite() {
-            continue; // bins inside the walls
-        }
-        match species.iter_mut().find(|s| s.name == name) {
-            Some(s) => s.points.push([y, vx]),
-            None => species.push(SpeciesProfile {
-                name: name.to_string(),
-                points: vec![[y, vx]],
-            }),
-        }
-    }
-    anyhow::ensure!(!species.is_empty(), "{}: no profile rows", path.display());
-    let ly = scene.simbox.lengths()[1];
-    let walls = scene
-        .walls
-        .as_ref()
-        .map(|w| vec![w.channel.thickness, ly - w.channel.thickness])
-        .unwrap_or_default();
-    Ok(VelocityProfile {
-        title: if scene.file.title.is_empty() {
-            "velocity profile".into()
-        } else {
-            scene.file.title.clone()
-        },
-        species,
-        walls,
-        y_range: (0.0, ly),
-    })
-}
 
 /// The lower wall of `scene` after `relax` steps, in the slice 0 ≤ z < `slice`.
 pub fn walls_figure(scene: &Scene, relax: u64, slice: f64) -> Result<WallSlice> {

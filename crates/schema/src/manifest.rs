@@ -97,6 +97,10 @@ pub struct RunFacts {
     pub walls: Option<WallFacts>,
     /// The constant body force, where the scene drives the flow with one.
     pub body_force: Option<BodyForceFacts>,
+    /// g (kT/r_c) of a reverse-Poiseuille driving (+g x̂ below L_y/2, −g x̂ above, in a periodic box), where the
+    /// scene has one.
+    #[serde(default)]
+    pub reverse_poiseuille: Option<f64>,
     /// Every declared pair interaction and its range.
     pub pairs: Vec<PairRange>,
     /// How far from a trough plane a particle centre can feel the wall points (r_c): the largest radius plus

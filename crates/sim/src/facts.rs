@@ -5,7 +5,9 @@
 use plugflow_schema::manifest::{BodyForceFacts, PairRange, RunFacts, WallFacts};
 
 use crate::Scene;
-use crate::scene::{BodyForceSection, ForcePer, PairSection, TopologyName};
+use plugflow_core::channel::Topology;
+
+use crate::scene::{BodyForceSection, ForcePer, PairSection};
 
 impl Scene {
     /// The facts of this scene for the manifest.
@@ -35,13 +37,7 @@ impl Scene {
             })
             .collect();
         let walls = file.walls.as_ref().map(|w| WallFacts {
-            topology: match w.topology {
-                TopologyName::Planar => "planar",
-                TopologyName::Sinusoid => "sinusoid",
-                TopologyName::Sawtooth => "sawtooth",
-                TopologyName::Square => "square",
-            }
-            .to_string(),
+            topology: Topology::from(w.topology).name().to_string(),
             species: w.species.clone(),
             thickness: w.thickness,
             amplitude: w.amplitude,
@@ -74,6 +70,10 @@ impl Scene {
             }),
             _ => None,
         };
+        let reverse_poiseuille = match &file.body_force {
+            Some(BodyForceSection::ReversePoiseuille { g, .. }) => Some(*g),
+            _ => None,
+        };
         RunFacts {
             title: file.title.clone(),
             lengths: self.simbox.lengths(),
@@ -83,6 +83,7 @@ impl Scene {
             frame_interval: self.output.frame_interval,
             walls,
             body_force,
+            reverse_poiseuille,
             pairs,
             wall_reach,
         }
