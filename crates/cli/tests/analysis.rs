@@ -11,20 +11,11 @@
 //! (10 × 12 × 12, walls at y = 1 and 11) driven hard (F_D = 0.12, centre velocity 2.6) for signal, after 200 τ,
 //! six viscous times H²/(π²ν), to reach the steady state.
 
+mod common;
+use common::plugflow_ok;
+
 use std::path::Path;
 use std::process::Command;
-
-fn plugflow(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_plugflow"))
-        .args(args)
-        .output()
-        .expect("run plugflow");
-    assert!(
-        out.status.success(),
-        "plugflow {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 #[test]
 fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
@@ -37,7 +28,7 @@ fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
     let force = "body_force.force=[0.12, 0.0, 0.0]";
     let (warm, run, analysis) = (root.join("warm"), root.join("run"), root.join("analysis"));
     let s = |p: &Path| p.to_str().unwrap().to_string();
-    plugflow(&[
+    plugflow_ok(&[
         "simulate",
         scene,
         "--out",
@@ -52,7 +43,7 @@ fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
         "--set",
         "output.checkpoint_interval=1000000000",
     ]);
-    plugflow(&[
+    plugflow_ok(&[
         "simulate",
         scene,
         "--out",
@@ -71,7 +62,7 @@ fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
         "--set",
         "output.equilibration_fraction=0.0",
     ]);
-    plugflow(&[
+    plugflow_ok(&[
         "analyze",
         "channel",
         &s(&run),

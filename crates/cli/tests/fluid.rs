@@ -4,20 +4,10 @@
 //! Setting: the standard DPD fluid (n = 3, a = 25, γ = 4.5, kT = 1) in a periodic 10³ box, 3 000 particles,
 //! one frame per τ, means after the scene's 20 % equilibration.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::plugflow_ok;
 
-fn plugflow(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_plugflow"))
-        .args(args)
-        .output()
-        .expect("run plugflow");
-    assert!(
-        out.status.success(),
-        "plugflow {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+use std::path::{Path, PathBuf};
 
 /// Records the fluid with `integrator` (a TOML inline table) at `dt` for `time` τ and analyses it.
 fn recorded(
@@ -35,7 +25,7 @@ fn recorded(
     let steps = (time / dt).round() as u64;
     let frame = (1.0 / dt).round() as u64;
     let s = |p: &Path| p.to_str().expect("path").to_string();
-    plugflow(&[
+    plugflow_ok(&[
         "simulate",
         scene,
         "--out",
@@ -60,7 +50,7 @@ fn recorded(
         "--set",
         &format!("output.checkpoint_interval={steps}"),
     ]);
-    plugflow(&[
+    plugflow_ok(&[
         "analyze",
         "fluid",
         &s(&run),

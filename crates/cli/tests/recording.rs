@@ -8,6 +8,9 @@
 //! - Real clients (pyarrow, the `mcap` Python package) read the files and find the documented columns, rows and
 //!   messages.
 
+mod common;
+use common::frames;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -83,24 +86,6 @@ fn summary(dir: &Path) -> serde_json::Value {
 }
 
 /// The recorded frames of a run, from Parquet and from MCAP, checked to agree with each other.
-fn frames(dir: &Path) -> Vec<plugflow_record::RecordBatch> {
-    let parquet = reader::read_dataset(&dir.join("particles.parquet")).expect("particles.parquet");
-    let mcap = reader::read_mcap(&dir.join("trajectory.mcap")).expect("trajectory.mcap");
-    let from_mcap: Vec<_> = mcap
-        .frames()
-        .expect("frames")
-        .into_iter()
-        .map(|(_, b)| b)
-        .collect();
-    assert_eq!(
-        parquet,
-        from_mcap,
-        "{}: Parquet and MCAP frames differ",
-        dir.display()
-    );
-    parquet
-}
-
 #[test]
 fn a_run_extended_with_resume_equals_one_run_of_the_full_length() {
     let (one, two) = (scratch("one"), scratch("two"));

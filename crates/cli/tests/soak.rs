@@ -9,7 +9,7 @@
 //! from the machine's timing.
 
 mod common;
-use common::{Rng, contents, repo};
+use common::{Rng, contents, frames, repo};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -55,24 +55,6 @@ fn summary_state(dir: &Path) -> String {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
     let v: serde_json::Value = serde_json::from_str(&text).expect("summary");
     v["state_sha256"].as_str().expect("state").to_string()
-}
-
-fn frames(dir: &Path) -> Vec<plugflow_record::RecordBatch> {
-    let parquet = reader::read_dataset(&dir.join("particles.parquet")).expect("particles.parquet");
-    let mcap = reader::read_mcap(&dir.join("trajectory.mcap")).expect("trajectory.mcap");
-    let from_mcap: Vec<_> = mcap
-        .frames()
-        .expect("frames")
-        .into_iter()
-        .map(|(_, b)| b)
-        .collect();
-    assert_eq!(
-        parquet,
-        from_mcap,
-        "{}: Parquet and MCAP frames differ",
-        dir.display()
-    );
-    parquet
 }
 
 #[test]

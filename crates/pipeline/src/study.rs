@@ -108,6 +108,25 @@ pub fn difference(v: f64, v_err: f64, base: f64, base_err: f64) -> Difference {
 }
 
 /// The study runs with a steady verdict (analysed with the default window).
+/// The analyses of each study run under the yield criteria and kinetic frames: (label, sub-directory of
+/// `analysis/RUN/`, none for the main analysis).
+fn reanalyses(plan: &Plan) -> Vec<(String, Option<String>)> {
+    let a = &plan.analysis;
+    std::iter::once((a.criterion.clone(), None))
+        .chain(
+            a.criteria
+                .iter()
+                .map(|c| (c.clone(), Some(format!("criterion-{c}")))),
+        )
+        .chain(a.kinetic_frames.iter().map(|k| {
+            (
+                format!("{} ({k} frame)", a.criterion),
+                Some(format!("kinetic-{k}")),
+            )
+        }))
+        .collect()
+}
+
 fn steady_runs(plan: &Plan) -> Vec<(&PlannedRun, Channel)> {
     plan.runs_of(RunKind::Study)
         .filter_map(|r| Some((r, channel(plan, r, None)?)))
@@ -433,21 +452,7 @@ pub fn sections(plan: &Plan, prefix: &str) -> Vec<Section> {
 
     // Table I per criterion, with the re-analysis time.
     let mut rows = Vec::new();
-    let criteria: Vec<(String, Option<String>)> =
-        std::iter::once((plan.analysis.criterion.clone(), None))
-            .chain(
-                plan.analysis
-                    .criteria
-                    .iter()
-                    .map(|c| (c.clone(), Some(format!("criterion-{c}")))),
-            )
-            .chain(plan.analysis.kinetic_frames.iter().map(|k| {
-                (
-                    format!("{} ({k} frame)", plan.analysis.criterion),
-                    Some(format!("kinetic-{k}")),
-                )
-            }))
-            .collect();
+    let criteria = reanalyses(plan);
     for (label, sub) in &criteria {
         let chans: Vec<Channel> = series
             .iter()
@@ -599,21 +604,7 @@ pub fn chart(plan: &Plan, id: &str) -> Result<Chart> {
                 "τ_xy / (kT/r_c³)",
                 "τ_xx / (kT/r_c³)",
             );
-            let subs: Vec<(String, Option<String>)> =
-                std::iter::once((plan.analysis.criterion.clone(), None))
-                    .chain(
-                        plan.analysis
-                            .criteria
-                            .iter()
-                            .map(|c| (c.clone(), Some(format!("criterion-{c}")))),
-                    )
-                    .chain(plan.analysis.kinetic_frames.iter().map(|k| {
-                        (
-                            format!("{} ({k})", plan.analysis.criterion),
-                            Some(format!("kinetic-{k}")),
-                        )
-                    }))
-                    .collect();
+            let subs = reanalyses(plan);
             for (k, (label, sub)) in subs.iter().enumerate() {
                 let points: Vec<[f64; 2]> = series_runs(plan)
                     .iter()

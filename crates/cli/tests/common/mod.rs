@@ -54,3 +54,36 @@ pub fn report(name: &str, text: &str) {
     let _ = std::fs::create_dir_all(&dir);
     let _ = std::fs::write(dir.join(format!("{name}.txt")), format!("{text}\n"));
 }
+
+/// Runs the plugflow binary, which must succeed.
+pub fn plugflow_ok(args: &[&str]) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plugflow"))
+        .args(args)
+        .output()
+        .expect("run plugflow");
+    assert!(
+        out.status.success(),
+        "plugflow {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The frames of a run, read from Parquet and from MCAP, which must agree.
+pub fn frames(dir: &Path) -> Vec<plugflow_record::RecordBatch> {
+    use plugflow_record::reader;
+    let parquet = reader::read_dataset(&dir.join("particles.parquet")).expect("particles.parquet");
+    let mcap = reader::read_mcap(&dir.join("trajectory.mcap")).expect("trajectory.mcap");
+    let from_mcap: Vec<_> = mcap
+        .frames()
+        .expect("frames")
+        .into_iter()
+        .map(|(_, b)| b)
+        .collect();
+    assert_eq!(
+        parquet,
+        from_mcap,
+        "{}: Parquet and MCAP frames differ",
+        dir.display()
+    );
+    parquet
+}
