@@ -1,8 +1,11 @@
 //! # plugflow-analysis: the stress analysis of recorded runs
 //!
-//! Everything here reads only what a run left on disk (`scene.toml`, `manifest.json`, `particles.parquet/`,
-//! `thermo.parquet/`, docs/outputs.md) and never links the simulator, so any bin width, time window or criterion
-//! can be tried on existing runs without rerunning them. Data flows one way through three stages:
+//! Everything here reads only what a run left on disk (`manifest.json` with the run's resolved facts,
+//! `particles.parquet/`, `thermo.parquet/`, through the types of `plugflow-schema`; docs/outputs.md) and never
+//! links the simulator or parses its scene, so any bin width, time window or criterion can be tried on existing
+//! runs without rerunning them, and a default changed in the simulator reaches the analysis through the
+//! manifest. [`stage`] runs each stage and writes its tables, [`options`] is its command-line surface. Data flows
+//! one way through three stages:
 //!
 //! - [`bins`]: re-binning of the frames along an axis (any width, offset and time window) into a [`Profile`]:
 //!   number densities, local solid fraction, mean velocities, the stress tensor per interaction class and in total

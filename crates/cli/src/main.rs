@@ -6,12 +6,13 @@
 //! rest.
 
 mod analyze;
+mod pipeline;
+mod report;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
-use plugflow_pipeline::{Plan, figures, page, pipeline, slurm};
 use plugflow_run::draw;
 use plugflow_sim::Scene;
 
@@ -110,12 +111,12 @@ enum Command {
     /// Pipelines (docs/pipelines.md): expand a pipeline file into scenes, settings and a Makefile fragment.
     Pipeline {
         #[command(subcommand)]
-        action: PipelineAction,
+        action: pipeline::PipelineAction,
     },
     /// Report stages of a planned pipeline: one figure, or the page (report.md and index.html).
     Report {
         #[command(subcommand)]
-        action: ReportAction,
+        action: report::ReportAction,
     },
     /// Draw the mean velocity of each species across the channel from a run's `profile.csv` to OUT.png and
     /// OUT.svg.
@@ -125,80 +126,6 @@ enum Command {
         /// Output path without extension.
         #[arg(long)]
         out: PathBuf,
-    },
-}
-
-#[derive(Subcommand)]
-enum PipelineAction {
-    /// Submit a planned pipeline's runs to SLURM as job arrays (one task per run, requeued from its checkpoint
-    /// when its time limit nears) and its analyses, figures and report as a job after them. `make figures
-    /// BACKEND=slurm` plans the pipeline, asks make which runs are stale and calls this (docs/pipelines.md).
-    Submit {
-        /// The plan (DATA/plan.json).
-        #[arg(long)]
-        plan: PathBuf,
-        /// The runs to submit (those make would remake); the others are left alone.
-        runs: Vec<String>,
-        #[arg(long)]
-        partition: Option<String>,
-        #[arg(long)]
-        account: Option<String>,
-        /// Minutes per task (default: twice the cost estimate, see docs/pipelines.md).
-        #[arg(long)]
-        time_limit: Option<u64>,
-        /// Seconds before the time limit at which a task checkpoints and requeues itself.
-        #[arg(long, default_value_t = 120)]
-        warning: u64,
-        /// The make command the report job runs (with this pipeline's variables).
-        #[arg(long, default_value = "make")]
-        make: String,
-        /// Write the job scripts and say what would be submitted, submit nothing.
-        #[arg(long)]
-        dry_run: bool,
-    },
-    /// Say per run of a planned pipeline what its directory shows: done, running (with its progress), stopped
-    /// at a checkpoint, failed (with plugflow's message), queued or not started; whichever backend ran it.
-    Status {
-        /// The plan (DATA/plan.json).
-        #[arg(long)]
-        plan: PathBuf,
-    },
-    /// Write DATA/scenes/*.toml, DATA/settings/, DATA/plan.json and DATA/pipeline.mk (each only if changed).
-    Plan {
-        /// The pipeline file (pipelines/*.toml).
-        file: PathBuf,
-        /// Name of the pipeline (default: the file's stem).
-        #[arg(long)]
-        name: Option<String>,
-        /// Where runs and analyses go (default data/pipelines/NAME).
-        #[arg(long)]
-        data: Option<PathBuf>,
-        /// Where figures and the report go (default reports/NAME).
-        #[arg(long)]
-        reports: Option<PathBuf>,
-    },
-}
-
-#[derive(Subcommand)]
-enum ReportAction {
-    /// Draw one figure of the report (ID.png and ID.svg in the plan's report directory).
-    Figure {
-        /// Figure id (fig04-velocity, …; `plugflow report figure list` prints them).
-        id: String,
-        /// The plan (DATA/plan.json).
-        #[arg(long)]
-        plan: PathBuf,
-    },
-    /// Write report.md and index.html from the figures and tables.
-    Page {
-        #[arg(long)]
-        plan: PathBuf,
-    },
-    /// Draw every figure the plan has data for, then the page: the report of a committed copy of a pipeline's
-    /// derived tables (data/paper-scale), which has no make rules of its own.
-    All {
-        #[arg(long)]
-        plan: PathBuf,
     },
 }
 
@@ -277,82 +204,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Analyze { stage } => analyze::run(stage),
-        Command::Pipeline {
-            action:
-                PipelineAction::Plan {
-                    file,
-                    name,
-                    data,
-                    reports,
-                },
-        } => {
-            let name = name.unwrap_or_else(|| {
-                file.file_stem()
-                    .map_or("pipeline".into(), |s| s.to_string_lossy().into_owned())
-            });
-            let data = data.unwrap_or_else(|| Path::new("data/pipelines").join(&name));
-            let reports = reports.unwrap_or_else(|| Path::new("reports").join(&name));
-            let plan = pipeline::plan(&file, &name, &data, &reports)?;
-            eprintln!(
-                "planned {} runs of {} into {} (make rules: {})",
-                plan.runs.len(),
-                file.display(),
-                data.display(),
-                data.join("pipeline.mk").display()
-            );
-            Ok(())
-        }
-        Command::Pipeline {
-            action:
-                PipelineAction::Submit {
-                    plan,
-                    runs,
-                    partition,
-                    account,
-                    time_limit,
-                    warning,
-                    make,
-                    dry_run,
-                },
-        } => {
-            let plan = Plan::load(&plan)?;
-            let options = slurm::SubmitOptions {
-                partition,
-                account,
-                time_limit,
-                warning,
-                dry_run,
-            };
-            slurm::submit(&plan, &runs, &options, &make)
-        }
-        Command::Pipeline {
-            action: PipelineAction::Status { plan },
-        } => slurm::status(&Plan::load(&plan)?),
-        Command::Report {
-            action: ReportAction::Figure { id, plan },
-        } => {
-            if id == "list" {
-                for f in figures::FIGURES {
-                    println!("{:26} {:20} {}", f.id, f.counterpart, f.caption);
-                }
-                return Ok(());
-            }
-            let plan = Plan::load(&plan)?;
-            let chart = figures::draw(&plan, &id).with_context(|| format!("drawing {id}"))?;
-            let written = plugflow_report::save(&chart, &plan.reports.join(&id))?;
-            eprintln!(
-                "wrote {} and {}",
-                written[0].display(),
-                written[1].display()
-            );
-            Ok(())
-        }
-        Command::Report {
-            action: ReportAction::Page { plan },
-        } => page::write(&Plan::load(&plan)?),
-        Command::Report {
-            action: ReportAction::All { plan },
-        } => page::write_all(&Plan::load(&plan)?),
+        Command::Pipeline { action } => pipeline::run(action),
+        Command::Report { action } => report::run(action),
         Command::DrawProfile { dir, out } => {
             let figure = plugflow_pipeline::profile::figure(&dir)?;
             let written = plugflow_report::save(&figure, &out)?;
