@@ -14,6 +14,14 @@
 # pipeline's settings), one row per run in OUT/suspension.csv:
 #   integrator, dt, status (ok / failed), reason, steps, wall seconds, CPU seconds per τ, plug velocity ± error,
 #   layer thickness b/σ_c ± error, fluid and colloid kT (peculiar, thermo rows after the first tenth).
+#
+# `timestep.sh equilibrium [OUT=data/timestep] [TIME=100]`: the paper's suspension in equilibrium (the interactions
+# of pipelines/scenes/suspension-equilibrium.toml at φ = 0.60 in a periodic 15³ box: 248 colloids, 4 038 solvent
+# particles; no walls, no flow), from one state equilibrated 20 τ by velocity Verlet at Δt = 0.005, for TIME τ at
+# each integrator and Δt (shardlow-subN: the splitting with N colloid substeps); both species must hold kT = 1,
+# so each row's kT − 1 is the time step's error alone. One row per run in OUT/equilibrium.csv: integrator, dt,
+# status, reason, steps, wall seconds, CPU seconds per τ, fluid and colloid kT (thermo rows after the first tenth,
+# eight-block errors).
 # Runs that exist with a summary are kept (delete OUT/runs/NAME to redo one). One thread per run.
 set -euo pipefail
 system=${1:?usage: timestep.sh fluid|suspension ...}; shift
@@ -24,19 +32,22 @@ integrator_table() {
     velocity-verlet) printf 'kind = "groot-warren"\nlambda = 0.5' ;;
     groot-warren-0.65) printf 'kind = "groot-warren"\nlambda = 0.65' ;;
     shardlow) printf 'kind = "shardlow"' ;;
+    shardlow-baoab) printf 'kind = "shardlow"\norder = "baoab"' ;;
+    shardlow-sub*) printf 'kind = "shardlow"\ncolloid_substeps = %s' "${1#shardlow-sub}" ;;
   esac
 }
 # `simulate_once RUN SCENE DT STEPS [ARGS...]`: SCENE at DT for STEPS into RUN (kept if it finished before), one
-# frame and thermo row per τ; a failure is left in RUN.log for the table.
+# frame and thermo row per τ (THERMO_PER_TAU rows); a failure is left in RUN.log for the table.
 simulate_once() {
   local run=$1 scene=$2 dt=$3 steps=$4; shift 4
   [ -f "$run/summary.json" ] && return 0
   local frame; frame=$(python3 -c "print(max(1, round(1.0 / $dt)))")
+  local thermo; thermo=$(python3 -c "print(max(1, round(1.0 / ($dt * ${THERMO_PER_TAU:-1}))))")
   echo "timestep: $(basename "$run") ($steps steps)" >&2
   rm -rf "$run"
   "$bin" simulate "$scene" --out "$run" --threads 1 --quiet "$@" \
     --set "run.dt=$dt" --set "run.steps=$steps" --set "output.frame_interval=$frame" \
-    --set "output.thermo_interval=$frame" --set "output.checkpoint_interval=$steps" 2> "$run.log" || true
+    --set "output.thermo_interval=$thermo" --set "output.checkpoint_interval=$steps" 2> "$run.log" || true
 }
 # `scene_with SCENE NAME OUT`: SCENE with the integrator NAME in place of its own.
 scene_with() {
@@ -52,6 +63,7 @@ if [ "$system" = fluid ]; then
     "velocity-verlet|0.0025 0.005 0.01 0.02 0.03 0.04 0.05 0.06 0.08"
     "groot-warren-0.65|0.01 0.02 0.04 0.06 0.08"
     "shardlow|0.01 0.02 0.03 0.04 0.05 0.06 0.08 0.1"
+    "shardlow-baoab|0.01 0.02 0.03 0.04 0.05 0.06 0.08"
   )
   for entry in "${plan[@]}"; do
     IFS='|' read -r name dts <<<"$entry"
@@ -112,7 +124,71 @@ PY
   exit 0
 fi
 
-[ "$system" = suspension ] || { echo "timestep: unknown system $system (fluid or suspension)" >&2; exit 1; }
+# `kt_row RUN NAME DT STATUS`: the CSV row of a run's species temperatures and cost (the suspension's columns
+# after the channel's).
+kt_columns() {
+  python3 - "$@" <<'PY'
+import csv, json, os, sys
+run, dt = sys.argv[1], float(sys.argv[2])
+s = json.load(open(f"{run}/summary.json"))
+rows = list(csv.DictReader(open(f"{run}/thermo.csv")))[1:]
+rows = rows[len(rows) // 10:]
+def stats(k, blocks=8):
+    v = [float(r[k]) for r in rows]
+    b = [sum(v[i * len(v) // blocks:(i + 1) * len(v) // blocks]) / max(1, (i + 1) * len(v) // blocks - i * len(v) // blocks) for i in range(blocks)]
+    m = sum(b) / blocks
+    return f"{sum(v) / len(v):.5f},{(sum((x - m) ** 2 for x in b) / (blocks - 1) / blocks) ** 0.5:.5f}"
+tau = s["steps"] * dt
+print(f"{s['steps']},{s['wall_seconds']:.2f},{s['wall_seconds'] / tau:.4f},{stats('kT_fluid')},{stats('kT_colloid')}")
+PY
+}
+# `failure_reason RUN`: the last error line of a failed run's log.
+failure_reason() {
+  local log="$1.log"
+  { grep '^error' "$log" 2>/dev/null || tail -1 "$log" 2>/dev/null || echo "no summary"; } | tail -1 | tr ',"' ";'"
+}
+
+if [ "$system" = equilibrium ]; then
+  out=${1:-data/timestep}
+  time=${2:-100}
+  export THERMO_PER_TAU=10  # the temperatures' statistics: ten rows per τ (the colloids' kT decorrelates in ≈ 0.3 τ)
+  base=pipelines/scenes/suspension-equilibrium.toml
+  mkdir -p "$out/runs/equilibrium" "$out/scenes"
+  start="$out/runs/equilibrium/start"
+  s="$out/scenes/equilibrium-velocity-verlet.toml"
+  scene_with "$base" velocity-verlet "$s"
+  simulate_once "$start" "$s" 0.005 4000 --set 'species.1.volume_fraction=0.6'
+  [ -f "$start/checkpoint.bin" ] || { echo "timestep: the equilibrium start failed ($start.log)" >&2; exit 1; }
+  plan=(
+    "velocity-verlet|0.0025 0.005 0.01 0.0125 0.015"
+    "groot-warren-0.65|0.005 0.01"
+    "shardlow|0.005 0.01 0.02 0.03 0.04 0.05"
+    "shardlow-sub4|0.01 0.02 0.03 0.04 0.05"
+    "shardlow-sub8|0.03 0.05"
+    "shardlow-baoab|0.01 0.02 0.03 0.04 0.05"
+  )
+  csv="$out/equilibrium.csv"
+  echo "integrator,dt,status,reason,steps,wall_seconds,cpu_seconds_per_tau,kt_fluid,kt_fluid_err,kt_colloid,kt_colloid_err" > "$csv"
+  for entry in "${plan[@]}"; do
+    IFS='|' read -r name dts <<<"$entry"
+    s="$out/scenes/equilibrium-$name.toml"
+    scene_with "$base" "$name" "$s"
+    for dt in $dts; do
+      run="$out/runs/equilibrium/$name-dt$dt"
+      simulate_once "$run" "$s" "$dt" "$(python3 -c "print(round($time / $dt))")" \
+        --initial "$start/checkpoint.bin" --set 'species.1.volume_fraction=0.6' --set "output.sample_interval=1"
+      if [ -f "$run/summary.json" ]; then
+        echo "$name,$dt,ok,,$(kt_columns "$run" "$dt")" >> "$csv"
+      else
+        echo "$name,$dt,failed,$(failure_reason "$run"),,,,,,," >> "$csv"
+      fi
+    done
+  done
+  echo "timestep: wrote $csv" >&2
+  exit 0
+fi
+
+[ "$system" = suspension ] || { echo "timestep: unknown system $system (fluid, suspension or equilibrium)" >&2; exit 1; }
 start=${1:-data/pipelines/sensitivity/runs/paper-planar-p60-f120/checkpoint.bin}
 out=${2:-data/timestep}
 time=${3:-200}

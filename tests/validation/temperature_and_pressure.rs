@@ -145,3 +145,41 @@ fn the_splitting_integrator_matches_lammps_fix_shardlow_at_dt_0_05() {
         100.0 * rel
     );
 }
+
+/// The splitting in the BAOAB order (the sweep between two half drifts, temperatures from the half-step
+/// velocities; docs/model.md) at Δt = 0.05, where S1 runs 1.3 % hot here and in LAMMPS: kT within the 1 %
+/// of the thermostat (measured on the 10³ box: 0.9941 ± 0.0014, so the bound sits four errors away; this run's
+/// error ≈ 6e-4 over 60 τ of 21 600 particles), and the pressure within 0.5 % of LAMMPS's velocity Verlet at
+/// Δt = 0.01 (whose own time-step error is +0.16 %; BAOAB measured −0.13 % from the Δt = 0.0025 reference).
+#[test]
+fn the_baoab_splitting_holds_kt_within_one_percent_at_dt_0_05() {
+    let s = scene(
+        "fluid.toml",
+        &[
+            "integrator={ kind = \"shardlow\", order = \"baoab\" }",
+            "run.dt=0.05",
+            "run.steps=1200",
+        ],
+    );
+    let r = run(&s);
+    let lammps = lammps_reference_in("lammps-fluid.json", 0.01);
+    report("BAOAB splitting, Δt = 0.05", &r, Some(&lammps));
+    assert!(
+        r.temperature_stderr < 1.5e-3,
+        "run too short: kT stderr {}",
+        r.temperature_stderr
+    );
+    assert!(
+        (r.temperature_mean - 1.0).abs() < 0.01,
+        "kT = {} is not within 1 % of 1",
+        r.temperature_mean
+    );
+    let rel = (r.pressure_mean - lammps.pressure).abs() / lammps.pressure;
+    assert!(
+        rel < 0.005,
+        "p = {} vs LAMMPS velocity Verlet at Δt = 0.01 {}: {:.3} % apart",
+        r.pressure_mean,
+        lammps.pressure,
+        100.0 * rel
+    );
+}

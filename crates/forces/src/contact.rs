@@ -109,6 +109,14 @@ impl ContactTable {
         })
     }
 
+    /// Whether any species pair has a conservative force (a double layer): what the colloid substeps integrate.
+    pub fn has_conservative(&self) -> bool {
+        self.entries
+            .iter()
+            .flatten()
+            .any(|e| e.double_layer.is_some())
+    }
+
     pub fn is_empty(&self) -> bool {
         self.entries.iter().all(Option::is_none)
     }

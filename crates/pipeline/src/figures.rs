@@ -210,6 +210,13 @@ pub const FIGURES: &[Figure] = &[
         draw: |_| crate::timestep::chart("timestep-suspension-kt"),
     },
     Figure {
+        id: "timestep-equilibrium",
+        counterpart: "(beyond the paper)",
+        caption: "The paper's suspension in equilibrium (φ = 0.60, periodic): colloid and fluid temperature error against Δt per integrator, with colloid substeps and the BAOAB order (log scale).",
+        inputs: |_| crate::timestep::inputs(),
+        draw: |_| crate::timestep::chart("timestep-equilibrium"),
+    },
+    Figure {
         id: "timestep-cost",
         counterpart: "(beyond the paper)",
         caption: "The same runs: CPU seconds per τ against the plug velocity's error (the cost at equal accuracy).",

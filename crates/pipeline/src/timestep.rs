@@ -14,6 +14,9 @@ use plugflow_report::{Chart, Legend, Series, Style};
 /// Where the study's tables are committed.
 pub const TIMESTEP: &str = "data/timestep";
 
+/// The issue's bound on each species' temperature, relative.
+const EQUILIBRIUM_BOUND: f64 = 0.01;
+
 /// What the suspension's 200 τ windows can say, on its figures.
 const SCATTER: &str = "Runs that should agree scatter by ±5 % (velocity Verlet at Δt ≤ 0.0125), so these differences are mostly \
                        that scatter, not the time step's; the 1 500 τ windows are in docs/validation.md.";
@@ -91,6 +94,7 @@ fn relative(r: &Row, base: &Row, k: &str) -> Option<(f64, f64)> {
 struct Tables {
     fluid: Vec<Row>,
     suspension: Vec<Row>,
+    equilibrium: Vec<Row>,
     lammps: Vec<(String, f64, f64, f64)>,
 }
 
@@ -98,6 +102,7 @@ fn tables() -> Option<Tables> {
     let dir = Path::new(TIMESTEP);
     let fluid = read_csv(&dir.join("fluid.csv")).ok()?;
     let suspension = read_csv(&dir.join("suspension.csv")).unwrap_or_default();
+    let equilibrium = read_csv(&dir.join("equilibrium.csv")).unwrap_or_default();
     let mut lammps = Vec::new();
     for (file, name) in [
         ("lammps-fluid.json", "LAMMPS fix nve"),
@@ -122,6 +127,7 @@ fn tables() -> Option<Tables> {
     Some(Tables {
         fluid,
         suspension,
+        equilibrium,
         lammps,
     })
 }
@@ -129,7 +135,7 @@ fn tables() -> Option<Tables> {
 /// The input files of the figures (none when the study's tables are not there).
 pub fn inputs() -> Vec<std::path::PathBuf> {
     let dir = Path::new(TIMESTEP);
-    ["fluid.csv", "suspension.csv"]
+    ["fluid.csv", "suspension.csv", "equilibrium.csv"]
         .iter()
         .map(|f| dir.join(f))
         .filter(|p| p.is_file())
@@ -246,6 +252,65 @@ pub fn sections() -> Vec<Section> {
             figures: Vec::new(),
         });
     }
+    if !t.equilibrium.is_empty() {
+        let rows = t
+            .equilibrium
+            .iter()
+            .map(|r| {
+                let mut row = lead(r);
+                if ok(r) {
+                    row.extend([
+                        pm(num(r, "kt_fluid"), num(r, "kt_fluid_err"), 4),
+                        pm(num(r, "kt_colloid"), num(r, "kt_colloid_err"), 4),
+                        f(num(r, "cpu_seconds_per_tau"), 3),
+                    ]);
+                }
+                row
+            })
+            .collect();
+        let verdict: Vec<String> = integrators(&t.equilibrium)
+            .iter()
+            .map(|name| {
+                let largest = t
+                    .equilibrium
+                    .iter()
+                    .filter(|r| ok(r) && r["integrator"] == *name)
+                    .filter(|r| {
+                        ["kt_fluid", "kt_colloid"].iter().all(|k| {
+                            num(r, k).is_some_and(|v| (v - 1.0).abs() <= EQUILIBRIUM_BOUND)
+                        })
+                    })
+                    .filter_map(|r| num(r, "dt"))
+                    .fold(None, |m: Option<f64>, dt| Some(m.map_or(dt, |m| m.max(dt))));
+                match largest {
+                    Some(dt) => format!("{name}: Δt = {dt}"),
+                    None => format!("{name}: none"),
+                }
+            })
+            .collect();
+        out.push(Section {
+            heading: "Time step: the paper's suspension in equilibrium".into(),
+            text: vec![
+                format!(
+                    "The paper's interactions at φ = 0.60 in a periodic 15³ box (248 colloids, 4 038 solvent particles; no walls, \
+                     no flow) from one equilibrated state, 100 τ per integrator and Δt (pipelines/studies/timestep.sh \
+                     equilibrium; {TIMESTEP}/equilibrium.csv). Both species must hold kT = 1, so kT − 1 is the time step's \
+                     error alone, free of the flow's shear heating. shardlow-subN: the splitting with N colloid substeps; \
+                     shardlow-baoab: the sweep between two half drifts (docs/model.md)."
+                ),
+                format!(
+                    "Largest Δt per integrator with both species within 1 % of kT = 1: {}.",
+                    verdict.join("; ")
+                ),
+            ],
+            tables: vec![Table {
+                caption: "Per integrator and Δt: fluid and colloid kT (eight-block errors), CPU s per τ (one thread)".into(),
+                header: ["integrator", "Δt", "status", "kT fluid", "kT colloid", "CPU s / τ"].map(String::from).to_vec(),
+                rows,
+            }],
+            figures: Vec::new(),
+        });
+    }
     if let Some(base) = reference(&t.suspension) {
         let rows = t
             .suspension
@@ -313,6 +378,27 @@ fn log_abs(v: f64) -> Option<f64> {
     (v != 0.0 && v.is_finite()).then(|| v.abs().log10())
 }
 
+/// Two series per integrator of `rows` against Δt: `keys[0]` solid with points, `keys[1]` dashed, in the
+/// integrator's colour, each value passed through `value` (None drops the point).
+fn per_integrator(
+    c: &mut Chart,
+    rows: &[Row],
+    keys: [(&str, &str); 2],
+    value: impl Fn(f64) -> Option<f64>,
+) {
+    for (k, name) in integrators(rows).iter().enumerate() {
+        for ((label, key), style) in keys.iter().zip([Style::LinePoints, Style::Dashed]) {
+            let pts = rows
+                .iter()
+                .filter(|r| ok(r) && r.get("integrator") == Some(name))
+                .filter_map(|r| Some([num(r, "dt")?, value(num(r, key)?)?]))
+                .collect();
+            c.series
+                .push(Series::new(format!("{name}: {label}"), pts, style, k));
+        }
+    }
+}
+
 pub fn chart(id: &str) -> Result<Chart> {
     let t = tables().context("no time-step tables (data/timestep)")?;
     let by = |rows: &[Row], name: &str| -> Vec<Row> {
@@ -328,26 +414,12 @@ pub fn chart(id: &str) -> Result<Chart> {
                 "Δt / τ",
                 "log₁₀ |kT − 1|",
             );
-            for (k, name) in integrators(&t.fluid).iter().enumerate() {
-                let rows = by(&t.fluid, name);
-                let pts = |key: &str| {
-                    rows.iter()
-                        .filter_map(|r| Some([num(r, "dt")?, log_abs(num(r, key)? - 1.0)?]))
-                        .collect()
-                };
-                c.series.push(Series::new(
-                    format!("{name}: kinetic"),
-                    pts("kt"),
-                    Style::LinePoints,
-                    k,
-                ));
-                c.series.push(Series::new(
-                    format!("{name}: configurational"),
-                    pts("kt_conf"),
-                    Style::Dashed,
-                    k,
-                ));
-            }
+            per_integrator(
+                &mut c,
+                &t.fluid,
+                [("kinetic", "kt"), ("configurational", "kt_conf")],
+                |v| log_abs(v - 1.0),
+            );
             for (k, peer) in ["LAMMPS fix nve", "LAMMPS fix shardlow"].iter().enumerate() {
                 let pts: Vec<[f64; 2]> = t
                     .lammps
@@ -466,27 +538,39 @@ pub fn chart(id: &str) -> Result<Chart> {
                 "Δt / τ",
                 "peculiar kT",
             );
-            for (k, name) in integrators(&t.suspension).iter().enumerate() {
-                let rows = by(&t.suspension, name);
-                let pts = |key: &str| {
-                    rows.iter()
-                        .filter_map(|r| Some([num(r, "dt")?, num(r, key)?]))
-                        .collect()
-                };
-                c.series.push(Series::new(
-                    format!("{name}: colloids"),
-                    pts("kt_colloid"),
-                    Style::LinePoints,
-                    k,
-                ));
-                c.series.push(Series::new(
-                    format!("{name}: fluid"),
-                    pts("kt_fluid"),
-                    Style::Dashed,
-                    k,
-                ));
-            }
+            per_integrator(
+                &mut c,
+                &t.suspension,
+                [("colloids", "kt_colloid"), ("fluid", "kt_fluid")],
+                Some,
+            );
             c.legend = Legend::UpperLeft;
+            c
+        }
+        "timestep-equilibrium" => {
+            let mut c = Chart::new(
+                "Suspension in equilibrium: temperature error against Δt",
+                "Δt / τ",
+                "log₁₀ |kT − 1|",
+            );
+            per_integrator(
+                &mut c,
+                &t.equilibrium,
+                [("colloids", "kt_colloid"), ("fluid", "kt_fluid")],
+                |v| log_abs(v - 1.0),
+            );
+            let bound = EQUILIBRIUM_BOUND.log10();
+            c.series.push(Series::new(
+                "the issue's 1 %",
+                vec![[0.0, bound], [0.05, bound]],
+                Style::Dashed,
+                7,
+            ));
+            c.note = Some(
+                "Statistical error of each point ≈ 0.002–0.005 in kT (log₁₀ −2.7 to −2.3): below that a point is noise."
+                    .into(),
+            );
+            c.legend = Legend::UpperRight;
             c
         }
         "timestep-cost" => {

@@ -6,10 +6,11 @@ use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 use crate::body::BodyForce;
-use crate::integrator::Integrator;
+use crate::integrator::{Integrator, SplittingOrder};
 use crate::packing::Packing;
 use crate::scene::NeighborRanges;
 use crate::scene::{Scene, Species};
+use crate::substeps::ColloidSubsteps;
 use crate::thermo::ThermoSample;
 use crate::walls::{self, BounceBack, WallLubrication};
 use crate::{SimError, init};
@@ -54,6 +55,13 @@ pub struct Engine {
     /// The friction step of the splitting integrator (None under Groot–Warren, whose force pass has the
     /// frictions in it).
     splitting: Option<Splitting>,
+    /// The colloids' substeps under their own pair forces (None: one substep, plain velocity Verlet).
+    substeps: Option<ColloidSubsteps>,
+    /// The splitting's sweep between two half drifts (BAOAB) rather than after the step (S1).
+    sweep_at_midpoint: bool,
+    /// Under BAOAB, the sweep's stress per class and particle id, taken at the midpoint where its impulses
+    /// acted (the list may be rebuilt before the step ends, which would orphan the sweep's slots).
+    sweep_stress: Vec<Vec<[f64; 6]>>,
     /// Present when the scene has walls.
     bounce: Option<BounceBack>,
     /// Bounce-backs so far, per species, and the momentum they gave the walls.
@@ -101,6 +109,31 @@ impl Splitting {
     fn virial(&self) -> f64 {
         self.dpd.virial() + self.colloid_point.virial() + self.contact.virial()
     }
+}
+
+/// The colloid–colloid forces at the particles' current positions into `fast` (the substeps' fast force), over
+/// the list's colloid pairs; under the splitting the contact table is conservative, so no velocity or noise
+/// enters.
+fn colloid_pair_forces(
+    contacts: &ContactTable,
+    list: &NeighborList,
+    p: &Particles,
+    out: &mut SlotForces,
+    fast: &mut [Vec<f64>; 3],
+) {
+    let ext = list
+        .extended()
+        .expect("colloid substeps need the colloid lists");
+    compute_contacts(
+        contacts,
+        ext.between(),
+        p,
+        &p.vel,
+        PairNoise::for_step(0, 0),
+        0.0,
+        out,
+    );
+    out.gather(ext.between(), fast, Gather::Overwrite);
 }
 
 /// Everything a checkpoint must hold for [`Engine::restore`] to continue bit for bit: the particles in their
@@ -224,7 +257,13 @@ impl Engine {
         list.exclude_frozen_pairs(frozen.clone());
         let (lambda, splitting) = match scene.integrator {
             Integrator::GrootWarren { lambda } => (lambda, None),
-            Integrator::Shardlow => (0.5, Some(Splitting::new(&scene.pairs, &scene.contacts))),
+            Integrator::Shardlow { .. } => {
+                (0.5, Some(Splitting::new(&scene.pairs, &scene.contacts)))
+            }
+        };
+        let substeps = match scene.integrator.colloid_substeps() {
+            1 => None,
+            n => Some(ColloidSubsteps::new(n, &radius, &frozen)),
         };
         // Under the splitting the force kernels compute the conservative forces only.
         let (pairs, contacts) = match splitting {
@@ -271,6 +310,15 @@ impl Engine {
             predicts: lambda != 0.5,
             body: scene.body.clone(),
             splitting,
+            substeps,
+            sweep_at_midpoint: matches!(
+                scene.integrator,
+                Integrator::Shardlow {
+                    order: SplittingOrder::Baoab,
+                    ..
+                }
+            ),
+            sweep_stress: Vec::new(),
             bounce,
             bounce_counts: vec![0; scene.species.len()],
             wall_impulse: [[0.0; 3]; 2],
@@ -336,6 +384,17 @@ impl Engine {
         }
         engine.particles.pos = current;
         engine.particles.force = forces;
+        // The colloids' fast force is that of the positions and the list alone: recomputed, not stored.
+        if let Some(sub) = &mut engine.substeps {
+            let fast = sub.fast_mut(engine.particles.len());
+            colloid_pair_forces(
+                &engine.contacts,
+                &engine.list,
+                &engine.particles,
+                &mut engine.contact_forces,
+                fast,
+            );
+        }
         engine.bounce_counts = bounce_backs;
         engine.wall_impulse = wall_impulse;
         Ok(engine)
@@ -368,15 +427,15 @@ impl Engine {
             self.contact_forces
                 .add_stress(ext.between(), p, classes, n, &mut out);
         }
-        if let Some(split) = &self.splitting {
-            split.dpd.add_stress(&self.list, p, classes, n, &mut out);
-            if let Some(ext) = self.list.extended() {
-                split
-                    .colloid_point
-                    .add_stress(ext.with_points(), p, classes, n, &mut out);
-                split
-                    .contact
-                    .add_stress(ext.between(), p, classes, n, &mut out);
+        if !self.sweep_at_midpoint {
+            self.add_sweep_stress(&mut out);
+        } else if !self.sweep_stress.is_empty() {
+            for (class, cached) in out.iter_mut().zip(&self.sweep_stress) {
+                for (s, &id) in class.iter_mut().zip(&p.id) {
+                    for a in 0..6 {
+                        s[a] += cached[id as usize][a];
+                    }
+                }
             }
         }
         if let (Some(lub), Some(w)) = (&self.wall_lubrication, &self.bounce) {
@@ -388,6 +447,37 @@ impl Engine {
             }
         }
         out
+    }
+
+    /// The friction sweep's impulses / Δt as pair stress, at the particles' current positions and order.
+    fn add_sweep_stress(&self, out: &mut [Vec<[f64; 6]>]) {
+        let Some(split) = &self.splitting else { return };
+        let (p, classes, n) = (&self.particles, &self.class_of_type, self.species.len());
+        split.dpd.add_stress(&self.list, p, classes, n, out);
+        if let Some(ext) = self.list.extended() {
+            split
+                .colloid_point
+                .add_stress(ext.with_points(), p, classes, n, out);
+            split.contact.add_stress(ext.between(), p, classes, n, out);
+        }
+    }
+
+    /// Under BAOAB, right after the sweep: its stress by particle id (see `sweep_stress`).
+    fn cache_sweep_stress(&mut self) {
+        let p = &self.particles;
+        let mut by_slot = vec![vec![[0.0; 6]; p.len()]; self.stress_classes.len()];
+        self.add_sweep_stress(&mut by_slot);
+        let ids = p.id.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+        let mut by_id = std::mem::take(&mut self.sweep_stress);
+        by_id.resize(by_slot.len(), Vec::new());
+        for (cached, class) in by_id.iter_mut().zip(&by_slot) {
+            cached.clear();
+            cached.resize(ids, [0.0; 6]);
+            for (s, &id) in class.iter().zip(&p.id) {
+                cached[id as usize] = *s;
+            }
+        }
+        self.sweep_stress = by_id;
     }
 
     pub fn particles(&self) -> &Particles {
@@ -412,10 +502,59 @@ impl Engine {
 
     /// Advances one time step.
     pub fn step(&mut self) {
+        if self.sweep_at_midpoint {
+            return self.step_baoab();
+        }
         let dt = self.dt;
         let mut clock = Lap::start();
-        self.drift(dt);
+        if let Some(sub) = &mut self.substeps {
+            let (contacts, list, out) = (&self.contacts, &self.list, &mut self.contact_forces);
+            sub.drift(&mut self.particles, &self.inv_mass, dt, |p, fast| {
+                colloid_pair_forces(contacts, list, p, out, fast)
+            });
+        } else {
+            self.drift(0.5 * dt, dt);
+        }
         self.timers.integrate += clock.lap();
+        self.bounce_and_rebuild(dt, &mut clock);
+        self.predict(dt);
+        self.step += 1;
+        self.timers.integrate += clock.lap();
+        self.compute_forces(&mut clock);
+        match &mut self.substeps {
+            Some(sub) => sub.kick(&mut self.particles, &self.inv_mass, dt),
+            None => self.kick(dt),
+        }
+        self.timers.integrate += clock.lap();
+        if self.splitting.is_some() {
+            self.friction_step(dt);
+            self.timers.friction += clock.lap();
+        }
+    }
+
+    /// The splitting in the BAOAB order: half kick, half drift, the friction sweep over Δt at the midpoint
+    /// positions, half drift, force, half kick (docs/model.md). Each half drift has its bounce-back (whose path
+    /// reconstruction needs a straight drift) and its list check, so the sweep sees a valid list.
+    fn step_baoab(&mut self) {
+        let dt = self.dt;
+        let mut clock = Lap::start();
+        self.drift(0.5 * dt, 0.5 * dt);
+        self.timers.integrate += clock.lap();
+        self.bounce_and_rebuild(0.5 * dt, &mut clock);
+        self.step += 1;
+        self.friction_step(dt);
+        self.cache_sweep_stress();
+        self.timers.friction += clock.lap();
+        self.drift(0.0, 0.5 * dt);
+        self.timers.integrate += clock.lap();
+        self.bounce_and_rebuild(0.5 * dt, &mut clock);
+        self.compute_forces(&mut clock);
+        self.kick(dt);
+        self.timers.integrate += clock.lap();
+    }
+
+    /// Bounce-back after a drift of `dt`, then the list rebuilt if a particle has moved half the skin.
+    fn bounce_and_rebuild(&mut self, dt: f64, clock: &mut Lap) {
         if let Some(bounce) = &self.bounce {
             bounce.apply(
                 &mut self.particles,
@@ -430,16 +569,6 @@ impl Engine {
         if rebuild {
             self.list.build(&self.simbox, &mut self.particles);
             self.timers.neighbor += clock.lap();
-        }
-        self.predict(dt);
-        self.step += 1;
-        self.timers.integrate += clock.lap();
-        self.compute_forces(&mut clock);
-        self.kick(dt);
-        self.timers.integrate += clock.lap();
-        if self.splitting.is_some() {
-            self.friction_step(dt);
-            self.timers.friction += clock.lap();
         }
     }
 
@@ -521,8 +650,9 @@ impl Engine {
         self.timers
     }
 
-    /// r += Δt·v + ½Δt²·a and the first half kick v += ½Δt·a.
-    fn drift(&mut self, dt: f64) {
+    /// The kick v += `kick`·a and the drift r += `span`·v after it: (½Δt, Δt) is velocity Verlet's
+    /// r += Δt·v + ½Δt²·a with its first half kick.
+    fn drift(&mut self, kick: f64, span: f64) {
         let inv_mass = &self.inv_mass;
         let p = &mut self.particles;
         let species = &p.species;
@@ -534,9 +664,9 @@ impl Engine {
                 .zip(species.par_chunks(CHUNK))
                 .for_each(|(((x, v), f), s)| {
                     for k in 0..x.len() {
-                        let h = 0.5 * dt * f[k] * inv_mass[s[k] as usize];
+                        let h = kick * f[k] * inv_mass[s[k] as usize];
                         // No wrap here: the neighbour list wraps positions when it is rebuilt (see NeighborList).
-                        x[k] += dt * (v[k] + h);
+                        x[k] += span * (v[k] + h);
                         v[k] += h;
                     }
                 });
@@ -610,8 +740,20 @@ impl Engine {
             self.colloid_point_forces
                 .result()
                 .gather(ext.with_points(), force, Gather::Add);
-            self.contact_forces
-                .gather(ext.between(), force, Gather::Add);
+            match &mut self.substeps {
+                // The same sums as Gather::Add, kept apart as the substeps' fast force first.
+                Some(sub) => {
+                    let fast = sub.fast_mut(force[0].len());
+                    self.contact_forces
+                        .gather(ext.between(), fast, Gather::Overwrite);
+                    for (f, g) in force.iter_mut().zip(fast.iter()) {
+                        f.iter_mut().zip(g).for_each(|(f, g)| *f += g);
+                    }
+                }
+                None => self
+                    .contact_forces
+                    .gather(ext.between(), force, Gather::Add),
+            }
         }
         self.timers.gather += clock.lap();
         // Under the splitting the wall lubrication is all friction: the friction step applies it.
@@ -664,6 +806,21 @@ impl Engine {
         let mut count = vec![0usize; ns * bins];
         let mut flow = vec![[0.0; 3]; ns * bins];
 
+        // Under BAOAB the temperatures are those of the velocities after the sweep (v − ½Δt·a, the half-step
+        // velocities, whose sampling error is far below that of the step's end: docs/model.md).
+        let back = if self.sweep_at_midpoint {
+            0.5 * self.dt
+        } else {
+            0.0
+        };
+        let inv_mass = &self.inv_mass;
+        let vel = |a: usize, i: usize| {
+            if back == 0.0 {
+                p.vel[a][i]
+            } else {
+                p.vel[a][i] - back * p.force[a][i] * inv_mass[p.species[i] as usize]
+            }
+        };
         let half = 0.5 * self.simbox.lengths()[1];
         for i in 0..p.len() {
             let s = p.species[i] as usize;
@@ -676,16 +833,16 @@ impl Engine {
                 continue;
             }
             let m = sp.mass;
-            let (vx, vy, vz) = (p.vel[0][i], p.vel[1][i], p.vel[2][i]);
+            let (vx, vy, vz) = (vel(0, i), vel(1, i), vel(2, i));
             twice_kinetic += m * (vx * vx + vy * vy + vz * vz);
             let k = s * bins + bin_of(p.pos[1][i]);
             count[k] += 1;
             for (f, v) in flow[k].iter_mut().zip([vx, vy, vz]) {
                 *f += v;
             }
-            momentum[0] += m * vx;
-            momentum[1] += m * vy;
-            momentum[2] += m * vz;
+            momentum[0] += m * p.vel[0][i];
+            momentum[1] += m * p.vel[1][i];
+            momentum[2] += m * p.vel[2][i];
         }
         let dof = (3 * self.mobile - 3) as f64;
         // The peculiar temperatures: velocities relative to the mean flow of the particle's species in its y
@@ -703,7 +860,7 @@ impl Engine {
             }
             let u = flow[s * bins + bin_of(p.pos[1][i])];
             peculiar[s] +=
-                self.species[s].mass * (0..3).map(|a| (p.vel[a][i] - u[a]).powi(2)).sum::<f64>();
+                self.species[s].mass * (0..3).map(|a| (vel(a, i) - u[a]).powi(2)).sum::<f64>();
         }
         let species_dof: Vec<usize> = (0..ns)
             .map(|s| {

@@ -23,6 +23,24 @@ pub enum Integrator {
     GrootWarren {
         lambda: f64,
     },
-    /// Velocity Verlet on the conservative forces, then the exact pairwise friction sweep (Shardlow's S1 order).
-    Shardlow,
+    /// Velocity Verlet on the conservative forces, then the exact pairwise friction sweep (Shardlow's S1 order);
+    /// the colloids move in `colloid_substeps` substeps under their colloid–colloid forces ([`crate::substeps`]).
+    Shardlow {
+        colloid_substeps: usize,
+        order: SplittingOrder,
+    },
+}
+
+pub use crate::scene::SplittingOrder;
+
+impl Integrator {
+    /// The colloids' substeps per step (1: none).
+    pub fn colloid_substeps(&self) -> usize {
+        match self {
+            Self::GrootWarren { .. } => 1,
+            Self::Shardlow {
+                colloid_substeps, ..
+            } => *colloid_substeps,
+        }
+    }
 }

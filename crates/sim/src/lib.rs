@@ -27,6 +27,7 @@ pub mod packing;
 pub mod profile;
 pub mod run;
 pub mod scene;
+pub mod substeps;
 pub mod thermo;
 pub mod walls;
 

@@ -359,6 +359,8 @@ fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_r
     for s in [
         scene(&["integrator.kind=shardlow", "run.steps=200"]),
         suspension(&["integrator.kind=shardlow"]),
+        suspension(&["integrator.kind=shardlow", "integrator.colloid_substeps=4"]),
+        suspension(&["integrator.kind=shardlow", "integrator.order=baoab"]),
     ] {
         let one = run(&s, 1);
         let two = run(&s, 2);
@@ -410,7 +412,16 @@ fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_r
 /// the sweep's impulses / Δt beside the conservative forces, still sums to minus the virial of the pressure.
 #[test]
 fn the_splitting_integrator_conserves_momentum_and_its_stress_sums_to_the_virial() {
-    let s = suspension(&["integrator.kind=shardlow"]);
+    for order in ["s1", "baoab"] {
+        splitting_stress_sums_to_the_virial(order);
+    }
+}
+
+fn splitting_stress_sums_to_the_virial(order: &str) {
+    let s = suspension(&[
+        "integrator.kind=shardlow",
+        &format!("integrator.order={order}"),
+    ]);
     let e = run(&s, 2);
     let thermo = e.thermo();
     assert!(
@@ -467,4 +478,87 @@ fn the_splitting_integrator_is_stable_where_velocity_verlet_blows_up() {
         eprintln!("Δt = 0.05, splitting: {name} kT = {mean:.4}");
         assert!((mean - 1.0).abs() < 0.10, "{name} kT = {mean}");
     }
+}
+
+/// Two colloids meeting head on under the double layer alone (no solvent, no friction: the splitting's sweep
+/// has nothing to do, so a step is velocity Verlet), from h = 3.5 at a closing speed of 4, which drives them
+/// to h ≈ −0.6, where k = κF0·e^(−κh) ≈ 2 500. The colloid substeps integrate the double layer with Δt/n, so
+/// the largest energy error of the collision, O(Δt²) for velocity Verlet, must fall by n² = 64 with n = 8
+/// (tolerance: a factor 2 either way, for the higher orders at ωΔt ≈ 0.3); an error in a half kick would
+/// leave an O(Δt) error or none of the gain.
+#[test]
+fn colloid_substeps_integrate_the_double_layer_with_the_substep() {
+    const PAIR: &str = r#"
+seed = 1
+[box]
+lengths = [12.0, 12.0, 12.0]
+[run]
+dt = 0.02
+steps = 100
+[integrator]
+kind = "shardlow"
+[[species]]
+name = "colloid"
+radius = 1.25
+mass = 24.54
+count = 2
+# One solvent particle at rest with nothing to interact with: the scene must declare a point pair.
+[[species]]
+name = "fluid"
+mass = 1.0
+count = 1
+[[pairs]]
+kind = "dpd"
+species = ["fluid", "fluid"]
+a = 0.0
+gamma = 0.0
+[[pairs]]
+kind = "double-layer"
+species = ["colloid", "colloid"]
+f0 = 25.0
+kappa = 5.0
+"#;
+    let layer = plugflow_forces::pair::DoubleLayer::new(25.0, 5.0, 1.0);
+    let worst = |substeps: usize| {
+        let sets = vec![format!("integrator.colloid_substeps={substeps}")];
+        let s = Scene::from_toml(PAIR, "pair.toml".as_ref(), &sets).expect("scene");
+        let mut p = plugflow_core::Particles::with_capacity(3);
+        p.push(0, 0, [3.0, 6.0, 6.0], [2.0, 0.0, 0.0]);
+        p.push(1, 0, [9.0, 6.0, 6.0], [-2.0, 0.0, 0.0]);
+        p.push(2, 1, [6.0, 0.5, 0.5], [0.0, 0.0, 0.0]);
+        let mut e = Engine::with_particles(&s, p, 0).expect("engine");
+        let energy = |e: &Engine| {
+            let p = e.particles();
+            // The list sorts the particles: find the colloids by id.
+            let at = |id: u32| p.id.iter().position(|&i| i == id).expect("colloid");
+            let (i, j) = (at(0), at(1));
+            let d: Vec<f64> = (0..3)
+                .map(|a| e.simbox().minimum_image(p.pos[a][i] - p.pos[a][j], a))
+                .collect();
+            let h = d.iter().map(|x| x * x).sum::<f64>().sqrt() - 2.5;
+            let kinetic: f64 = [i, j]
+                .iter()
+                .map(|&k| {
+                    (0..3)
+                        .map(|a| 0.5 * 24.54 * p.vel[a][k].powi(2))
+                        .sum::<f64>()
+                })
+                .sum();
+            (kinetic + layer.energy(h), h)
+        };
+        let (e0, _) = energy(&e);
+        let (mut err, mut closest) = (0.0f64, f64::INFINITY);
+        while e.step_count() < s.steps {
+            e.step();
+            let (en, h) = energy(&e);
+            err = err.max((en - e0).abs());
+            closest = closest.min(h);
+        }
+        assert!(closest < -0.4, "the colloids met only to h = {closest}");
+        err / e0
+    };
+    let (one, eight) = (worst(1), worst(8));
+    eprintln!("largest relative energy error: {one:.3e} (1 substep), {eight:.3e} (8)");
+    let gain = one / eight;
+    assert!((32.0..128.0).contains(&gain), "gain {gain}, expected ≈ 64");
 }

@@ -9,6 +9,21 @@ fn default_seed() -> u64 {
 fn default_kt() -> f64 {
     1.0
 }
+/// Where the splitting integrator's friction sweep goes in a step (docs/model.md).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SplittingOrder {
+    /// Velocity Verlet, then the sweep over Δt at the step's end positions (Shardlow 2003, S1).
+    #[default]
+    S1,
+    /// Half kick, half drift, the sweep over Δt at the midpoint positions, half drift, force, half kick.
+    Baoab,
+}
+
+fn default_colloid_substeps() -> u32 {
+    1
+}
+
 fn default_lambda() -> f64 {
     0.5
 }
@@ -189,7 +204,16 @@ pub enum IntegratorSection {
     },
     /// The splitting integrator: velocity Verlet on the conservative forces, then every pair's friction and
     /// noise solved exactly, pair after pair (Shardlow 2003; docs/model.md).
-    Shardlow {},
+    Shardlow {
+        /// Substeps per step in which the colloids move under their colloid–colloid forces (the double layer),
+        /// by multiple time stepping (r-RESPA); 1 is none (docs/model.md).
+        #[serde(default = "default_colloid_substeps")]
+        colloid_substeps: u32,
+        /// Where in the step the friction sweep goes: `s1` after the velocity-Verlet step (Shardlow's S1, LAMMPS
+        /// `fix shardlow`), `baoab` between two half drifts (the BAOAB order of Leimkuhler & Matthews).
+        #[serde(default)]
+        order: SplittingOrder,
+    },
 }
 
 impl Default for IntegratorSection {

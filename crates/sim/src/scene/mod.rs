@@ -255,7 +255,27 @@ impl Scene {
                 }
                 Integrator::GrootWarren { lambda }
             }
-            IntegratorSection::Shardlow {} => Integrator::Shardlow,
+            IntegratorSection::Shardlow {
+                colloid_substeps,
+                order,
+            } => {
+                if colloid_substeps > 1 && order == SplittingOrder::Baoab {
+                    return Err(c.bad(
+                        "integrator.colloid_substeps",
+                        "colloid substeps go with order = \"s1\" only".into(),
+                    ));
+                }
+                if !(1..=MAX_SUBSTEPS).contains(&colloid_substeps) {
+                    return Err(c.bad(
+                        "integrator.colloid_substeps",
+                        format!("must lie in [1, {MAX_SUBSTEPS}], got {colloid_substeps}"),
+                    ));
+                }
+                Integrator::Shardlow {
+                    colloid_substeps: colloid_substeps as usize,
+                    order,
+                }
+            }
         };
         let skin = file.neighbor.skin;
         if !(skin.is_finite() && skin >= 0.0) {
@@ -276,6 +296,12 @@ impl Scene {
             contacts,
             wall_lubrication,
         } = pairs::tables(&file, &species, solvent, kt, &c)?;
+        if integrator.colloid_substeps() > 1 && !contacts.has_conservative() {
+            return Err(c.bad(
+                "integrator.colloid_substeps",
+                "the scene declares no colloid–colloid double layer to substep".into(),
+            ));
+        }
         let radius: Vec<f64> = species.iter().map(|s| s.radius).collect();
         let ranges = NeighborRanges::new(&radius, &pairs, &contacts);
         ranges
@@ -307,6 +333,9 @@ impl Scene {
         })
     }
 }
+
+/// The most colloid substeps a scene may ask for (beyond this the colloid pairs cost more than the solvent).
+const MAX_SUBSTEPS: u32 = 64;
 
 /// The reach of every interaction, split the way the neighbour lists are: the point list's cutoff (the longest
 /// point–point range) and, per species pair, the centre-to-centre range of pairs with a finite-size particle.
