@@ -196,6 +196,13 @@ impl CellGrid {
         self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize
     }
 
+    /// The sorted-index range of the particles in the cells `first..=last` (consecutive cell indices, such as a
+    /// stretch of one column along z).
+    #[inline]
+    pub fn span_members(&self, first: usize, last: usize) -> std::ops::Range<usize> {
+        self.cell_start[first] as usize..self.cell_start[last + 1] as usize
+    }
+
     /// The cell and its forward neighbours as runs of consecutive cells with one image code each (about 5 runs
     /// instead of 14 cells where no face is crossed), the cell itself opening the first.
     #[inline]

@@ -139,6 +139,17 @@ impl ExtendedLists {
                 .fold(0.0, f64::max)
                 + self.skin
         };
+        // Per species pair, the squared reach of a colloid row to a point neighbour (−1: never, which leaves out
+        // the finite-size neighbours without a test of their own).
+        let to_point2: Vec<f64> = (0..species * species)
+            .map(|t| {
+                if self.radius[t % species] > 0.0 {
+                    -1.0
+                } else {
+                    pair_reach2(t as u16 / species as u16, (t % species) as u16)
+                }
+            })
+            .collect();
         let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
             .par_iter()
             .with_min_len(16)
@@ -156,49 +167,68 @@ impl ExtendedLists {
                         std::cmp::Ordering::Equal => 0.0,
                     }
                 };
+                // A neighbour cell index along one axis and its image shift: past the high face the
+                // neighbour's image is x_j + L, so r_i − r_j gains −L (shift 0); below the low face +L (2).
+                let wrap = |a: usize, d: isize| -> (usize, usize) {
+                    let raw = c[a] as isize + d;
+                    if raw < 0 {
+                        ((raw + dims[a]) as usize, 2)
+                    } else if raw >= dims[a] {
+                        ((raw - dims[a]) as usize, 0)
+                    } else {
+                        (raw as usize, 1)
+                    }
+                };
                 let reach = reach_of(si);
                 let reach2 = reach * reach;
+                let to_point2 = &to_point2[si as usize * species..(si as usize + 1) * species];
                 let mut row = Vec::new();
                 for dx in -stencil[0]..=stencil[0] {
                     let gx = gap(0, dx).max(0.0).powi(2);
+                    let (cx, sx) = wrap(0, dx);
                     for dy in -stencil[1]..=stencil[1] {
                         let gy = gx + gap(1, dy).max(0.0).powi(2);
                         if gy >= reach2 {
                             continue;
                         }
-                        for dz in -stencil[2]..=stencil[2] {
-                            if gy + gap(2, dz).max(0.0).powi(2) >= reach2 {
-                                continue;
+                        let (cy, sy) = wrap(1, dy);
+                        // The z cells within reach form one interval of dz (the gap grows with |dz|), which is
+                        // one to three stretches of consecutive cells, one per image shift.
+                        let within = |dz: isize| gy + gap(2, dz).max(0.0).powi(2) < reach2;
+                        let Some(lo) = (-stencil[2]..=stencil[2]).find(|&dz| within(dz)) else {
+                            continue;
+                        };
+                        let hi = (lo..=stencil[2]).rev().find(|&dz| within(dz)).unwrap_or(lo);
+                        let mut dz = lo;
+                        while dz <= hi {
+                            let (first, sz) = wrap(2, dz);
+                            let mut end = dz;
+                            while end < hi && wrap(2, end + 1).1 == sz {
+                                end += 1;
                             }
-                            let mut cell = [0usize; 3];
-                            let mut s = [0usize; 3];
-                            for (a, d) in [dx, dy, dz].into_iter().enumerate() {
-                                let raw = c[a] as isize + d;
-                                // Past the high face the neighbour's image is x_j + L, so r_i − r_j gains −L.
-                                let (k, shift) = if raw < 0 {
-                                    (raw + dims[a], 2)
-                                } else if raw >= dims[a] {
-                                    (raw - dims[a], 0)
-                                } else {
-                                    (raw, 1)
-                                };
-                                cell[a] = k as usize;
-                                s[a] = shift;
-                            }
-                            let code = (s[0] * 9 + s[1] * 3 + s[2]) as u8;
+                            let last = wrap(2, end).0;
+                            let code = (sx * 9 + sy * 3 + sz) as u8;
                             let sh = shifts[code as usize];
-                            for j in grid.members(grid.index(cell)) {
-                                let sj = p.species[j];
-                                if self.radius[sj as usize] > 0.0 {
-                                    continue;
-                                }
-                                let d2 = (r[0] - x[j] + sh[0]).powi(2)
-                                    + (r[1] - y[j] + sh[1]).powi(2)
-                                    + (r[2] - z[j] + sh[2]).powi(2);
-                                if d2 < pair_reach2(si, sj) {
-                                    row.push((j as u32, code));
+                            let column = grid.index([cx, cy, first])..=grid.index([cx, cy, last]);
+                            let range = grid.span_members(*column.start(), *column.end());
+                            let start = range.start;
+                            let (xr, yr, zr, sr) = (
+                                &x[range.clone()],
+                                &y[range.clone()],
+                                &z[range.clone()],
+                                &p.species[range],
+                            );
+                            for (t, (((xj, yj), zj), &sj)) in
+                                xr.iter().zip(yr).zip(zr).zip(sr).enumerate()
+                            {
+                                let d2 = (r[0] - xj + sh[0]).powi(2)
+                                    + (r[1] - yj + sh[1]).powi(2)
+                                    + (r[2] - zj + sh[2]).powi(2);
+                                if d2 < to_point2[sj as usize] {
+                                    row.push(((start + t) as u32, code));
                                 }
                             }
+                            dz = end + 1;
                         }
                     }
                 }

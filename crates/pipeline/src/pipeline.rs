@@ -215,6 +215,10 @@ pub struct IntegratorChoice {
     pub kind: String,
     #[serde(default)]
     pub lambda: Option<f64>,
+    /// For `shardlow`: the splitting's order, `s1` (the default: the sweep after the step) or `baoab` (the sweep
+    /// between two half drifts, docs/model.md).
+    #[serde(default)]
+    pub order: Option<String>,
 }
 
 fn groot_warren() -> String {
@@ -225,11 +229,22 @@ impl IntegratorChoice {
     /// The scene overrides that select this integrator: the whole `[integrator]` table, so that a scene's own
     /// keys (a λ, say) do not outlive the switch to a kind without them.
     pub fn overrides(&self) -> Result<Vec<String>> {
+        if self.order.is_some() && self.kind != "shardlow" {
+            anyhow::bail!("integrator {}: only shardlow takes an order", self.name);
+        }
         match (self.kind.as_str(), self.lambda) {
             ("groot-warren", Some(l)) => Ok(vec![format!(
                 "integrator={{ kind = \"groot-warren\", lambda = {l} }}"
             )]),
-            ("shardlow", None) => Ok(vec!["integrator={ kind = \"shardlow\" }".into()]),
+            ("shardlow", None) => match self.order.as_deref() {
+                None => Ok(vec!["integrator={ kind = \"shardlow\" }".into()]),
+                Some(o @ ("s1" | "baoab")) => Ok(vec![format!(
+                    "integrator={{ kind = \"shardlow\", order = \"{o}\" }}"
+                )]),
+                Some(o) => {
+                    anyhow::bail!("integrator {}: unknown order {o} (s1 or baoab)", self.name)
+                }
+            },
             ("groot-warren", None) => {
                 anyhow::bail!("integrator {}: groot-warren needs a lambda", self.name)
             }
@@ -1084,5 +1099,33 @@ mod tests {
             assert!(format!("{e:#}").contains(expected), "{e:#}");
         }
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_splitting_order_selects_its_integrator_table_and_a_misplaced_one_is_refused() {
+        let choice = |kind: &str, lambda: Option<f64>, order: Option<&str>| IntegratorChoice {
+            name: "x".into(),
+            kind: kind.into(),
+            lambda,
+            order: order.map(String::from),
+        };
+        assert_eq!(
+            choice("shardlow", None, Some("baoab")).overrides().unwrap(),
+            vec!["integrator={ kind = \"shardlow\", order = \"baoab\" }".to_string()]
+        );
+        assert_eq!(
+            choice("shardlow", None, None).overrides().unwrap(),
+            vec!["integrator={ kind = \"shardlow\" }".to_string()]
+        );
+        for (c, expected) in [
+            (choice("shardlow", None, Some("abba")), "unknown order abba"),
+            (
+                choice("groot-warren", Some(0.5), Some("baoab")),
+                "only shardlow takes an order",
+            ),
+        ] {
+            let e = c.overrides().unwrap_err();
+            assert!(format!("{e:#}").contains(expected), "{e:#}");
+        }
     }
 }

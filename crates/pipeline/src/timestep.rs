@@ -17,9 +17,22 @@ pub const TIMESTEP: &str = "data/timestep";
 /// The issue's bound on each species' temperature, relative.
 const EQUILIBRIUM_BOUND: f64 = 0.01;
 
-/// What the suspension's 200 τ windows can say, on its figures.
-const SCATTER: &str = "Runs that should agree scatter by ±5 % (velocity Verlet at Δt ≤ 0.0125), so these differences are mostly \
-                       that scatter, not the time step's; the 1 500 τ windows are in docs/validation.md.";
+/// The issue's bound on the suspension's plug velocity, relative.
+const PLUG_BOUND: f64 = 0.02;
+
+/// The engine's phases, as the run summaries time them.
+const PHASES: [&str; 7] = [
+    "pair_forces",
+    "gather",
+    "neighbor",
+    "friction",
+    "integrate",
+    "walls",
+    "body_force",
+];
+
+/// How the suspension's differences are taken, on its figures.
+const PAIRED: &str = "Each point: mean over the starts of the difference to the reference from the same state; bars ± 1 s.e.";
 
 /// One CSV row by column name.
 type Row = BTreeMap<String, String>;
@@ -154,21 +167,31 @@ fn pm(v: Option<f64>, e: Option<f64>, digits: usize) -> String {
     }
 }
 
-/// The run accepted at the largest Δt of `integrator` (the cheapest per τ): plug velocity within `plug` and both
-/// species' kT within `kt` of the reference, relative.
-fn cheapest_accurate<'a>(
-    rows: &'a [Row],
-    base: &Row,
-    integrator: &str,
-    plug: f64,
-    kt: f64,
-) -> Option<&'a Row> {
+/// The paired difference of `key` (relative) and its standard error over the starts.
+fn paired(r: &Row, key: &str) -> Option<(f64, f64)> {
+    Some((
+        num(r, &format!("{key}_diff"))?,
+        num(r, &format!("{key}_diff_err"))?,
+    ))
+}
+
+/// A paired difference in percent, for a table cell.
+fn paired_cell(r: &Row, key: &str) -> String {
+    paired(r, key).map_or("—".into(), |(d, e)| {
+        format!("{:+.2} ± {:.2}", 100.0 * d, 100.0 * e)
+    })
+}
+
+/// The cheapest (per τ) run of `integrator` whose paired plug velocity is within [`PLUG_BOUND`] and both species'
+/// kT within [`EQUILIBRIUM_BOUND`] of the reference.
+fn cheapest_paired<'a>(rows: &'a [Row], integrator: &str) -> Option<&'a Row> {
     rows.iter()
         .filter(|r| ok(r) && r.get("integrator").is_some_and(|n| n == integrator))
         .filter(|r| {
-            let within =
-                |k: &str, tol: f64| relative(r, base, k).is_some_and(|(d, _)| d.abs() <= tol);
-            within("plug_velocity", plug) && within("kt_fluid", kt) && within("kt_colloid", kt)
+            let within = |k: &str, tol: f64| paired(r, k).is_some_and(|(d, _)| d.abs() <= tol);
+            within("plug", PLUG_BOUND)
+                && within("kt_fluid", EQUILIBRIUM_BOUND)
+                && within("kt_colloid", EQUILIBRIUM_BOUND)
         })
         .min_by(|a, b| {
             num(a, "cpu_seconds_per_tau")
@@ -311,7 +334,7 @@ pub fn sections() -> Vec<Section> {
             figures: Vec::new(),
         });
     }
-    if let Some(base) = reference(&t.suspension) {
+    if t.suspension.iter().any(ok) {
         let rows = t
             .suspension
             .iter()
@@ -321,56 +344,140 @@ pub fn sections() -> Vec<Section> {
                     return row;
                 }
                 row.extend([
-                    pm(num(r, "plug_velocity"), num(r, "plug_velocity_err"), 3),
-                    relative_cell(r, base, "plug_velocity"),
-                    pm(
-                        num(r, "thickness_over_sigma"),
-                        num(r, "thickness_over_sigma_err"),
-                        2,
-                    ),
+                    r.get("starts").cloned().unwrap_or_default(),
+                    pm(num(r, "plug"), num(r, "plug_err"), 3),
+                    paired_cell(r, "plug"),
+                    paired_cell(r, "band"),
+                    paired_cell(r, "thickness"),
                     pm(num(r, "kt_fluid"), num(r, "kt_fluid_err"), 4),
+                    paired_cell(r, "kt_fluid"),
                     pm(num(r, "kt_colloid"), num(r, "kt_colloid_err"), 4),
-                    f(num(r, "cpu_seconds_per_tau"), 2),
+                    paired_cell(r, "kt_colloid"),
+                    f(num(r, "cpu_seconds_per_tau"), 3),
                 ]);
                 row
             })
             .collect();
-        let mut verdict = Vec::new();
-        for name in integrators(&t.suspension) {
-            match cheapest_accurate(&t.suspension, base, &name, 0.02, 0.01) {
-                Some(r) => verdict.push(format!(
+        let phases = t
+            .suspension
+            .iter()
+            .filter(|r| ok(r))
+            .map(|r| {
+                let mut row = vec![r["integrator"].clone(), r["dt"].clone()];
+                row.extend(PHASES.iter().map(|p| f(num(r, &format!("cpu_{p}")), 3)));
+                row.push(f(num(r, "cpu_seconds_per_tau"), 3));
+                row
+            })
+            .collect();
+        let verdict: Vec<String> = integrators(&t.suspension)
+            .iter()
+            .map(|name| match cheapest_paired(&t.suspension, name) {
+                Some(r) => format!(
                     "{name}: Δt = {} at {} CPU s/τ",
                     r["dt"],
-                    f(num(r, "cpu_seconds_per_tau"), 2)
-                )),
-                None => verdict.push(format!("{name}: no Δt within both bounds")),
-            }
-        }
+                    f(num(r, "cpu_seconds_per_tau"), 3)
+                ),
+                None => format!("{name}: no Δt within the bounds"),
+            })
+            .collect();
         out.push(Section {
             heading: "Time step: the paper's suspension".into(),
             text: vec![
                 format!(
-                    "The developed φ = 0.60 planar flow at F_D = 0.12 (the paper-scale run's state at 2 000 τ) continued \
-                     for 200 τ at each integrator and Δt (pipelines/studies/timestep.sh suspension; {TIMESTEP}/suspension.csv), \
-                     analysed like the paper-scale runs; reference: velocity Verlet at Δt = {}. Species temperatures are \
-                     peculiar (relative to the local flow), so they include the flow's own shear heating.",
-                    base["dt"]
+                    "The paper's φ = 0.60 planar flow at F_D = 0.12, developed once (1 000 τ by BAOAB at Δt = 0.03), then \
+                     from each of several states 100 τ apart the same window at every integrator and Δt \
+                     (pipelines/studies/timestep.sh suspension; {TIMESTEP}/suspension.csv). The plug velocity wanders by \
+                     ±10 % over hundreds of τ, common to the runs from one state for a while: the difference to the \
+                     reference run (velocity Verlet at Δt = 0.0025) from the same state leaves that wander out. Each \
+                     window's first quarter (the change of integrator settling) is left out. Δ columns: that paired \
+                     difference, mean ± standard error over the starts, relative to the reference. v_c: the plug \
+                     velocity of `analyze channel` (paper-scale settings); band: the central-band velocity of the \
+                     steady series. Species temperatures are peculiar (relative to the local flow), so they include the \
+                     flow's own shear heating, which is the same for every integrator."
                 ),
                 format!(
-                    "Cheapest run per integrator with the plug velocity within 2 % and both species' kT within 1 % of the \
-                     reference (the issue's bounds): {}.",
-                    verdict.join("; ")
+                    "Cheapest Δt per integrator with the paired plug velocity within {:.0} % and both species' kT within \
+                     {:.0} % of the reference (the issue's bounds): {}. A window is {} of the plug's relaxation time \
+                     (≈ 200 τ: docs/validation.md), so the plug's difference is that of its early response, not \
+                     the steady state's.",
+                    100.0 * PLUG_BOUND,
+                    100.0 * EQUILIBRIUM_BOUND,
+                    verdict.join("; "),
+                    t.suspension
+                        .iter()
+                        .find_map(|r| r.get("window").cloned())
+                        .map_or("a fraction".into(), |w| format!("{w} τ, a fraction")),
                 ),
             ],
-            tables: vec![Table {
-                caption: "Per integrator and Δt: plug velocity (and against the reference, %), layer b/σ_c, species kT, CPU s per τ (one thread)".into(),
-                header: ["integrator", "Δt", "status", "v_c", "Δv_c / %", "b/σ_c", "kT fluid", "kT colloid", "CPU s / τ"].map(String::from).to_vec(),
-                rows,
-            }],
+            tables: vec![
+                Table {
+                    caption: "Per integrator and Δt: starts, plug velocity v_c, paired differences (%) of v_c, of the central band and of the layer b/σ_c, species kT and their paired differences (%), CPU s per τ (one thread)".into(),
+                    header: ["integrator", "Δt", "status", "starts", "v_c", "Δv_c / %", "Δ band / %", "Δb / %", "kT fluid", "ΔkT_f / %", "kT colloid", "ΔkT_c / %", "CPU s / τ"].map(String::from).to_vec(),
+                    rows,
+                },
+                Table {
+                    caption: "Where the time goes: seconds per τ of each phase of the step (engine timers; one thread beside another run)".into(),
+                    header: ["integrator", "Δt"].iter().map(|s| s.to_string()).chain(PHASES.iter().map(|s| s.replace('_', " "))).chain(["total CPU".to_string()]).collect(),
+                    rows: phases,
+                },
+            ],
             figures: Vec::new(),
         });
     }
     out
+}
+
+/// Per integrator, one line per (label, key) of the paired differences (%) against Δt, with ± one-error bars.
+fn paired_series(c: &mut Chart, rows: &[Row], keys: &[(&str, &str)]) {
+    for (k, name) in integrators(rows).iter().enumerate() {
+        for ((label, key), style) in keys.iter().zip([Style::LinePoints, Style::Dashed]) {
+            let pts: Vec<(f64, f64, f64)> = rows
+                .iter()
+                .filter(|r| ok(r) && r.get("integrator") == Some(name))
+                .filter(|r| num(r, &format!("{key}_diff_err")).is_some_and(|e| e > 0.0))
+                .filter_map(|r| {
+                    let (d, e) = paired(r, key)?;
+                    Some((num(r, "dt")?, 100.0 * d, 100.0 * e))
+                })
+                .collect();
+            c.series.push(Series::new(
+                format!("{name}: {label}"),
+                pts.iter().map(|p| [p.0, p.1]).collect(),
+                style,
+                k,
+            ));
+            for p in &pts {
+                c.series.push(Series::new(
+                    "",
+                    vec![[p.0, p.1 - p.2], [p.0, p.1 + p.2]],
+                    Style::Line,
+                    k,
+                ));
+            }
+        }
+    }
+}
+
+/// Dashed lines at ±`bound` across the chart's Δt range.
+fn bounds(c: &mut Chart, bound: f64, label: &str) {
+    let hi = c
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p[0]))
+        .fold(0.0, f64::max)
+        * 1.05;
+    c.series.push(Series::new(
+        label,
+        vec![[0.0, bound], [hi, bound]],
+        Style::Dashed,
+        6,
+    ));
+    c.series.push(Series::new(
+        "",
+        vec![[0.0, -bound], [hi, -bound]],
+        Style::Dashed,
+        6,
+    ));
 }
 
 /// log₁₀ of |v| (None for 0 or non-finite), for errors that span decades.
@@ -483,67 +590,35 @@ pub fn chart(id: &str) -> Result<Chart> {
             c
         }
         "timestep-suspension" => {
-            let base = reference(&t.suspension)
-                .context("no suspension reference run")?
-                .clone();
             let mut c = Chart::new(
-                "Suspension: plug velocity against Δt",
+                "Suspension: plug velocity against Δt (paired with velocity Verlet at Δt = 0.0025)",
                 "Δt / τ",
-                "(v_c − v_ref)/v_ref / %",
+                "Δv_c / v_c / %",
             );
-            for (k, name) in integrators(&t.suspension).iter().enumerate() {
-                let rows = by(&t.suspension, name);
-                let pts: Vec<(f64, f64, f64)> = rows
-                    .iter()
-                    .filter_map(|r| {
-                        let (d, e) = relative(r, &base, "plug_velocity")?;
-                        Some((num(r, "dt")?, 100.0 * d, 100.0 * e))
-                    })
-                    .collect();
-                c.series.push(Series::new(
-                    name.clone(),
-                    pts.iter().map(|p| [p.0, p.1]).collect(),
-                    Style::LinePoints,
-                    k,
-                ));
-                for p in &pts {
-                    c.series.push(Series::new(
-                        "",
-                        vec![[p.0, p.1 - p.2], [p.0, p.1 + p.2]],
-                        Style::Line,
-                        k,
-                    ));
-                }
-            }
+            paired_series(
+                &mut c,
+                &t.suspension,
+                &[("v_c", "plug"), ("central band", "band")],
+            );
+            bounds(&mut c, 100.0 * PLUG_BOUND, "the issue's ±2 %");
             c.note = Some(format!(
-                "Bars: block errors of each 200 τ window, which miss the plug's slow switching between flow states. {SCATTER} Dashed: the issue's ±2 %."
-            ));
-            c.series.push(Series::new(
-                "±2 %",
-                vec![[0.0, 2.0], [0.045, 2.0]],
-                Style::Dashed,
-                6,
-            ));
-            c.series.push(Series::new(
-                "",
-                vec![[0.0, -2.0], [0.045, -2.0]],
-                Style::Dashed,
-                6,
+                "{PAIRED} 40 τ windows: the early response (the plug relaxes in ≈ 200 τ)."
             ));
             c
         }
         "timestep-suspension-kt" => {
             let mut c = Chart::new(
-                "Suspension: species temperatures against Δt",
+                "Suspension: species temperatures against Δt (paired with velocity Verlet at Δt = 0.0025)",
                 "Δt / τ",
-                "peculiar kT",
+                "ΔkT / kT / %",
             );
-            per_integrator(
+            paired_series(
                 &mut c,
                 &t.suspension,
-                [("colloids", "kt_colloid"), ("fluid", "kt_fluid")],
-                Some,
+                &[("colloids", "kt_colloid"), ("fluid", "kt_fluid")],
             );
+            bounds(&mut c, 100.0 * EQUILIBRIUM_BOUND, "the issue's ±1 %");
+            c.note = Some(PAIRED.into());
             c.legend = Legend::UpperLeft;
             c
         }
@@ -574,29 +649,35 @@ pub fn chart(id: &str) -> Result<Chart> {
             c
         }
         "timestep-cost" => {
-            let base = reference(&t.suspension)
-                .context("no suspension reference run")?
-                .clone();
             let mut c = Chart::new(
-                "Suspension: cost against the plug velocity's error",
+                "Suspension: cost against the plug velocity's paired error",
                 "CPU seconds per τ (one thread)",
-                "|v_c − v_ref|/v_ref / %",
+                "|Δv_c| / v_c / %",
             );
-            c.note = Some(SCATTER.into());
+            c.note = Some(PAIRED.into());
             for (k, name) in integrators(&t.suspension).iter().enumerate() {
-                let rows = by(&t.suspension, name);
-                let pts = rows
+                let pts: Vec<(f64, f64, f64)> = by(&t.suspension, name)
                     .iter()
-                    .filter(|r| r["dt"] != base["dt"] || r["integrator"] != base["integrator"])
+                    .filter(|r| num(r, "plug_diff_err").is_some_and(|e| e > 0.0))
                     .filter_map(|r| {
-                        Some([
-                            num(r, "cpu_seconds_per_tau")?,
-                            100.0 * relative(r, &base, "plug_velocity")?.0.abs(),
-                        ])
+                        let (d, e) = paired(r, "plug")?;
+                        Some((num(r, "cpu_seconds_per_tau")?, 100.0 * d.abs(), 100.0 * e))
                     })
                     .collect();
-                c.series
-                    .push(Series::new(name.clone(), pts, Style::Points, k));
+                c.series.push(Series::new(
+                    name.clone(),
+                    pts.iter().map(|p| [p.0, p.1]).collect(),
+                    Style::Points,
+                    k,
+                ));
+                for p in &pts {
+                    c.series.push(Series::new(
+                        "",
+                        vec![[p.0, (p.1 - p.2).max(0.0)], [p.0, p.1 + p.2]],
+                        Style::Line,
+                        k,
+                    ));
+                }
             }
             c
         }

@@ -71,6 +71,10 @@ impl Observer for Session<'_> {
         result
     }
 
+    fn wants_stress(&self, step: u64) -> bool {
+        step.is_multiple_of(self.scene.output.frame_interval) || self.averages_stress_at(step)
+    }
+
     fn progress(&mut self, done: u64, total: u64) {
         self.progress.progress(done, total);
     }
@@ -84,6 +88,12 @@ impl Observer for Session<'_> {
 }
 
 impl Session<'_> {
+    /// Whether `step` is one of the `output.stress_samples` per frame that the frame's mean stress averages.
+    fn averages_stress_at(&self, step: u64) -> bool {
+        let out = &self.scene.output;
+        out.stress_samples > 1 && step.is_multiple_of(out.frame_interval / out.stress_samples)
+    }
+
     fn record(&mut self, engine: &Engine, state: &RunState) -> Result<(), String> {
         let step = engine.step_count();
         let out = &self.scene.output;
@@ -91,7 +101,7 @@ impl Session<'_> {
             self.profile.sample(engine.particles());
         }
         let averaged = out.stress_samples > 1;
-        if averaged && step.is_multiple_of(out.frame_interval / out.stress_samples) {
+        if self.averages_stress_at(step) {
             self.stress.sample(engine);
         }
         if step.is_multiple_of(out.frame_interval) {

@@ -62,6 +62,14 @@ pub struct Engine {
     /// Under BAOAB, the sweep's stress per class and particle id, taken at the midpoint where its impulses
     /// acted (the list may be rebuilt before the step ends, which would orphan the sweep's slots).
     sweep_stress: Vec<Vec<[f64; 6]>>,
+    /// The step whose sweep `sweep_stress` holds (None: no step of this engine has cached it).
+    sweep_stress_step: Option<u64>,
+    /// Whether the stress of the coming steps will be read ([`Engine::request_stress`]); caching the BAOAB
+    /// sweep's stress costs as much as the sweep, so a session that samples the stress every few hundred steps
+    /// turns it off in between.
+    stress_requested: bool,
+    /// The last step's sweep ran without the request, so its stress is not known.
+    sweep_stress_skipped: bool,
     /// Present when the scene has walls.
     bounce: Option<BounceBack>,
     /// Bounce-backs so far, per species, and the momentum they gave the walls.
@@ -319,6 +327,9 @@ impl Engine {
                 }
             ),
             sweep_stress: Vec::new(),
+            sweep_stress_step: None,
+            stress_requested: true,
+            sweep_stress_skipped: false,
             bounce,
             bounce_counts: vec![0; scene.species.len()],
             wall_impulse: [[0.0; 3]; 2],
@@ -429,7 +440,13 @@ impl Engine {
         }
         if !self.sweep_at_midpoint {
             self.add_sweep_stress(&mut out);
-        } else if !self.sweep_stress.is_empty() {
+        } else if self.sweep_stress_step != Some(self.step) {
+            assert!(
+                !self.sweep_stress_skipped,
+                "particle_stress at step {} under BAOAB, whose sweep ran without request_stress(true)",
+                self.step
+            );
+        } else {
             for (class, cached) in out.iter_mut().zip(&self.sweep_stress) {
                 for (s, &id) in class.iter_mut().zip(&p.id) {
                     for a in 0..6 {
@@ -462,8 +479,22 @@ impl Engine {
         }
     }
 
+    /// Says whether [`Engine::particle_stress`] will be read after the coming steps (true until told otherwise).
+    /// Under BAOAB the sweep's stress must be taken at the midpoint, inside the step, so a step taken without the
+    /// request has none to give: `particle_stress` then panics rather than return a stress without the friction.
+    /// The trajectory does not depend on it.
+    pub fn request_stress(&mut self, wanted: bool) {
+        self.stress_requested = wanted;
+    }
+
     /// Under BAOAB, right after the sweep: its stress by particle id (see `sweep_stress`).
     fn cache_sweep_stress(&mut self) {
+        self.sweep_stress_step = None;
+        self.sweep_stress_skipped = !self.stress_requested;
+        if !self.stress_requested {
+            return;
+        }
+        self.sweep_stress_step = Some(self.step);
         let p = &self.particles;
         let mut by_slot = vec![vec![[0.0; 6]; p.len()]; self.stress_classes.len()];
         self.add_sweep_stress(&mut by_slot);

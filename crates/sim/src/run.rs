@@ -32,6 +32,11 @@ pub trait Observer {
     fn step_done(&mut self, _engine: &Engine, _state: &RunState) -> Result<(), String> {
         Ok(())
     }
+    /// Asked before every step: will `step_done` (or `after_step`) read the engine's per-particle stress after
+    /// `step`? ([`Engine::request_stress`]; answering false where it is not read saves the BAOAB sweep's stress.)
+    fn wants_stress(&self, _step: u64) -> bool {
+        true
+    }
     /// Asked after every completed step (after `step_done`): a reason to stop the loop there (a signal), which
     /// ends it with [`SimError::Stopped`] and leaves the engine at that step, whole.
     fn stop_requested(&mut self) -> Option<String> {
@@ -190,6 +195,7 @@ pub fn continue_run(
     let started = Instant::now();
     let mut equilibrated_at = None;
     for _ in first..last {
+        engine.request_stress(observer.wants_stress(engine.step_count() + 1));
         engine.step();
         let step = engine.step_count();
         let sampled = is_sample_step(scene, 0, step);

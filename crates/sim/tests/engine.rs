@@ -443,6 +443,28 @@ fn splitting_stress_sums_to_the_virial(order: &str) {
     assert!(colloid_colloid.abs() > 1.0);
 }
 
+/// Under BAOAB the sweep's stress is taken inside the step, and only for steps it is asked for
+/// (`request_stress`): a step asked for gives the stress of an engine that always caches it, bit for bit, the
+/// trajectory does not depend on the asking, and a step not asked for refuses to give a stress without its friction.
+#[test]
+fn baoab_stress_is_kept_for_the_steps_that_ask_for_it() {
+    let s = suspension(&["integrator.kind=shardlow", "integrator.order=baoab"]);
+    let mut always = Engine::new(&s).expect("engine");
+    let mut asked = Engine::new(&s).expect("engine");
+    for step in 1..=s.steps {
+        asked.request_stress(step == s.steps);
+        always.step();
+        asked.step();
+    }
+    assert_eq!(always.state_sha256(), asked.state_sha256());
+    assert_eq!(always.particle_stress(), asked.particle_stress());
+    asked.request_stress(false);
+    asked.step();
+    let refused =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| asked.particle_stress()));
+    assert!(refused.is_err(), "a step without the request gave a stress");
+}
+
 /// Where velocity Verlet blows up (Δt = 0.05, the lubrication friction ζΔt/μ far past 2: the test above), the
 /// exact friction update stays stable: 2 000 steps (100 τ) complete, and both species keep the thermostat's
 /// temperature within 10 % (the time-step error of the conservative forces at this Δt, docs/validation.md,
