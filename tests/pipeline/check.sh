@@ -41,9 +41,9 @@ grep -q '^failed' "$work/data/runs/scan-suspension-velocity-verlet-dt0.05/outcom
 grep -q 'ran away' "$work/data/runs/scan-suspension-velocity-verlet-dt0.05/error.txt" \
   || fail "the failed scan run's error.txt does not name the instability"
 grep -q 'failed' "$work/reports/speed-accuracy.csv" || fail "speed-accuracy.csv lists no failed run"
-# The splitting integrator solves the lubrication friction exactly: the Δt that blows up velocity Verlet runs.
-grep -qx 'ok' "$work/data/runs/scan-suspension-shardlow-splitting-dt0.05/outcome" \
-  || fail "the splitting integrator did not run the Δt = 0.05 suspension: $(cat "$work/data/runs/scan-suspension-shardlow-splitting-dt0.05/error.txt" 2>/dev/null)"
+# The splitting integrator (BAOAB order) solves the lubrication friction exactly: the Δt that blows up velocity Verlet runs.
+grep -qx 'ok' "$work/data/runs/scan-suspension-baoab-splitting-dt0.05/outcome" \
+  || fail "the splitting integrator did not run the Δt = 0.05 suspension: $(cat "$work/data/runs/scan-suspension-baoab-splitting-dt0.05/error.txt" 2>/dev/null)"
 echo "pipeline check: $count figures, report, sweep and scans written"
 
 dry() { make --no-print-directory -n figures "${vars[@]}" 2>&1; }
