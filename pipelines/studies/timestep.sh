@@ -8,12 +8,15 @@
 # velocity-Verlet run: relative (and in combined standard errors) where g_ref ≥ 0.5, absolute at any r;
 # OUT/rdf/NAME.csv keeps each g(r).
 #
-# `timestep.sh suspension [START_CHECKPOINT] [OUT] [TIME=200]`: the developed φ = 0.60 planar flow at F_D = 0.12 (the
-# final checkpoint of the sensitivity pipeline's paper-planar-p60-f120 run, 2 000 τ, steady from 905 τ) continued
-# for TIME τ at each integrator and Δt, each run analysed like the paper-scale runs (analyze channel with the
-# pipeline's settings), one row per run in OUT/suspension.csv:
-#   integrator, dt, status (ok / failed), reason, steps, wall seconds, CPU seconds per τ, plug velocity ± error,
-#   layer thickness b/σ_c ± error, fluid and colloid kT (peculiar, thermo rows after the first tenth).
+# `timestep.sh suspension [OUT=data/timestep] [STARTS=6] [WINDOW=40]`: the paper's φ = 0.60 planar flow at
+# F_D = 0.12 (SCENE, default the paper-scale run's scene), developed once by BAOAB at Δt = 0.03 for 1 000 τ, then
+# STARTS states 100 τ apart; from each, every integrator and Δt runs WINDOW τ (LANES runs side by side), analysed
+# like the paper-scale runs from the end of the window's first quarter (`analyze channel`, and `analyze steady`
+# for the central-band velocity). One row per integrator and Δt in OUT/suspension.csv: the mean over the starts
+# of each quantity and of its paired difference to the reference run (velocity Verlet at Δt = 0.0025) from the
+# same start, relative, with standard errors over the starts: plug velocity, central-band velocity, layer
+# thickness b/σ_c, fluid and colloid kT (peculiar, ten thermo rows per τ); CPU seconds per τ (user + system) and
+# the engine's seconds per τ by phase.
 #
 # `timestep.sh equilibrium [OUT=data/timestep] [TIME=100]`: the paper's suspension in equilibrium (the interactions
 # of pipelines/scenes/suspension-equilibrium.toml at φ = 0.60 in a periodic 15³ box: 248 colloids, 4 038 solvent
@@ -45,7 +48,9 @@ simulate_once() {
   local thermo; thermo=$(python3 -c "print(max(1, round(1.0 / ($dt * ${THERMO_PER_TAU:-1}))))")
   echo "timestep: $(basename "$run") ($steps steps)" >&2
   rm -rf "$run"
-  "$bin" simulate "$scene" --out "$run" --threads 1 --quiet "$@" \
+  # CPU seconds (user + system) beside the wall time: runs side by side share the cores, which stretches wall
+  # time, not CPU time.
+  /usr/bin/time -o "$run.time" -f '%U %S' "$bin" simulate "$scene" --out "$run" --threads 1 --quiet "$@" \
     --set "run.dt=$dt" --set "run.steps=$steps" --set "output.frame_interval=$frame" \
     --set "output.thermo_interval=$thermo" --set "output.checkpoint_interval=$steps" 2> "$run.log" || true
 }
@@ -189,71 +194,138 @@ if [ "$system" = equilibrium ]; then
 fi
 
 [ "$system" = suspension ] || { echo "timestep: unknown system $system (fluid, suspension or equilibrium)" >&2; exit 1; }
-start=${1:-data/pipelines/sensitivity/runs/paper-planar-p60-f120/checkpoint.bin}
-out=${2:-data/timestep}
-time=${3:-200}
-scene=${SCENE:-data/pipelines/sensitivity/scenes/paper-planar-p60-f120.toml}
-args=${ARGS:-data/paper-scale/settings/channel.args}
-[ -f "$start" ] || { echo "timestep: no start checkpoint $start" >&2; exit 1; }
-mkdir -p "$out/runs" "$out/analysis" "$out/scenes"
-
+# The suspension's plug velocity wanders by ±10 % over hundreds of τ (the plug's structure and position change
+# slowly: data/timestep/long), so one window per Δt cannot resolve a 2 % time-step error. Paired windows can: from
+# each of STARTS states of one developed flow, every integrator and Δt runs the same WINDOW τ, and the difference
+# to the reference run from the same state leaves the slow wander out (it is common to both for tens of τ).
+out=${1:-data/timestep}
+starts=${2:-6}
+window=${3:-40}
+lanes=${LANES:-1}            # runs side by side (one thread each)
+scene=${SCENE:-data/paper-scale/scenes/paper-planar-p60-f120.toml}
+export THERMO_PER_TAU=10
+relax=$(python3 -c "print($window / 4)")   # the first quarter of each window is the change of integrator settling
+runs="$out/runs/suspension"
+mkdir -p "$runs" "$out/scenes"
 plan=(
-  "velocity-verlet|0.001 0.0025 0.005 0.0075 0.01 0.0125 0.015"
-  "groot-warren-0.65|0.005 0.01"
-  "shardlow|0.005 0.01 0.015 0.02 0.03 0.04"
+  "velocity-verlet|0.0025 0.005 0.01 0.0125"
+  "shardlow|0.01 0.03"
+  "shardlow-sub4|0.03"
+  "shardlow-baoab|0.01 0.02 0.03 0.04 0.05"
 )
+reference="velocity-verlet-dt0.0025"
 for entry in "${plan[@]}"; do
-  IFS='|' read -r name dts <<<"$entry"
-  s="$out/scenes/$name.toml"
-  scene_with "$scene" "$name" "$s"
-  for dt in $dts; do
-    simulate_once "$out/runs/$name-dt$dt" "$s" "$dt" "$(python3 -c "print(round($time / $dt))")" \
-      --initial "$start" --set "output.stress_samples=1"
+  IFS='|' read -r name _ <<<"$entry"; scene_with "$scene" "$name" "$out/scenes/suspension-$name.toml"
+done
+# The flow developed once (1 000 τ by BAOAB at Δt = 0.03 from the packing), then a chain of 100 τ segments whose
+# end states are the windows' starts.
+dev=$out/scenes/suspension-shardlow-baoab.toml
+chain=(--set output.frame_interval=333 --set output.thermo_interval=33 --set output.checkpoint_interval=3333
+       --set output.stress_samples=1)
+simulate_once "$runs/develop" "$dev" 0.03 33333 "${chain[@]}"
+for k in $(seq 1 "$starts"); do
+  prev=$runs/develop; [ "$k" -gt 1 ] && prev=$runs/start-$((k - 1))
+  [ -f "$prev/checkpoint.bin" ] || { echo "timestep: no state $prev/checkpoint.bin ($prev.log)" >&2; exit 1; }
+  simulate_once "$runs/start-$k" "$dev" 0.03 3333 --initial "$prev/checkpoint.bin" "${chain[@]}"
+done
+# `arm K NAME DT`: the window from start K, analysed like the paper-scale runs from the end of its first quarter.
+arm() {
+  local k=$1 name=$2 dt=$3 run="$runs/$1/$2-dt$3"
+  mkdir -p "$runs/$k"
+  simulate_once "$run" "$out/scenes/suspension-$name.toml" "$dt" "$(python3 -c "print(round($window / $dt))")" \
+    --initial "$runs/start-$k/checkpoint.bin" --set output.stress_samples=1
+  if [ -f "$run/summary.json" ] && [ ! -f "$run/analysis/channel.json" ]; then
+    "$bin" analyze channel "$run" --width 2.5 --offset 0 --kinetic lab --blocks 10 --factor 0.95 \
+      --plug-tolerance 0.05 --min-plug-fraction 0.25 --criterion velocity --shear-rate-fraction 0.1 \
+      --from "$relax" --out "$run/analysis" 2>> "$run.log" || true
+  fi
+  # The central-band velocity per frame (the steady series), the plug's other measure.
+  if [ -f "$run/summary.json" ] && [ ! -f "$run/steady/series.csv" ]; then
+    "$bin" analyze steady "$run" --out "$run/steady" > /dev/null 2>> "$run.log" || true
+  fi
+}
+jobs_list=()
+for k in $(seq 1 "$starts"); do
+  for entry in "${plan[@]}"; do
+    IFS='|' read -r name dts <<<"$entry"
+    for dt in $dts; do jobs_list+=("$k $name $dt"); done
   done
 done
-
-csv="$out/suspension.csv"
-echo "integrator,dt,status,reason,steps,wall_seconds,cpu_seconds_per_tau,plug_velocity,plug_velocity_err,thickness_over_sigma,thickness_over_sigma_err,kt_fluid,kt_fluid_err,kt_colloid,kt_colloid_err" > "$csv"
-for entry in "${plan[@]}"; do
-  IFS='|' read -r name dts <<<"$entry"
-  for dt in $dts; do
-    run="$out/runs/$name-dt$dt"
-    an="$out/analysis/$name-dt$dt"
-    if [ -f "$run/summary.json" ] && { [ -f "$an/channel.json" ] || { mkdir -p "$an" && "$bin" analyze channel "$run" $(cat "$args") --out "$an" 2> "$an.log"; }; }; then
-      status=ok
-    else
-      status=failed
-    fi
-    python3 - "$run" "$an" "$name" "$dt" "$status" >> "$csv" <<'PY'
-import csv, json, os, sys
-run, an, name, dt, status = sys.argv[1:]
-row = [name, dt, status]
-if status == "failed":
-    log = open(run + ".log").read().strip().splitlines() if os.path.exists(run + ".log") else []
-    reason = next((l for l in reversed(log) if l.startswith("error")), log[-1] if log else "no summary")
-    print(",".join(row + [reason.replace(",", ";").replace('"', "'")] + [""] * 11))
-    sys.exit()
-s = json.load(open(f"{run}/summary.json"))
-c = json.load(open(f"{an}/channel.json"))
-rows = list(csv.DictReader(open(f"{run}/thermo.csv")))[1:]
-rows = rows[len(rows) // 10:]
-mean = lambda k: sum(float(r[k]) for r in rows) / len(rows)
-def block_err(k, blocks=8):
-    v = [float(r[k]) for r in rows]
-    b = [sum(v[i * len(v) // blocks:(i + 1) * len(v) // blocks]) / max(1, (i + 1) * len(v) // blocks - i * len(v) // blocks) for i in range(blocks)]
-    m = sum(b) / blocks
-    return (sum((x - m) ** 2 for x in b) / (blocks - 1) / blocks) ** 0.5
-plug = c.get("plug") or {}
-layer = c.get("layer") or {}
-steps = s["steps"]
-tau = steps * float(dt)
-print(",".join(row + ["", str(steps), f"{s['wall_seconds']:.2f}", f"{s['wall_seconds'] / tau:.4f}",
-                      str(plug.get("velocity", "")), str(plug.get("velocity_err", "")),
-                      str(layer.get("thickness_over_sigma", "")),
-                      str(layer.get("thickness_err", 0) / 2.5 if layer else ""),
-                      f"{mean('kT_fluid'):.5f}", f"{block_err('kT_fluid'):.5f}",
-                      f"{mean('kT_colloid'):.5f}", f"{block_err('kT_colloid'):.5f}"]))
+for job in "${jobs_list[@]}"; do
+  while [ "$(jobs -rp | wc -l)" -ge "$lanes" ]; do wait -n || true; done
+  arm $job &
+done
+wait
+python3 - "$runs" "$out/suspension.csv" "$starts" "$relax" "$reference" "${plan[@]}" <<'PY'
+import csv, json, math, os, sys
+runs, table, starts, relax, reference, plan = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), sys.argv[5], sys.argv[6:]
+window = 4 * relax
+def arm(k, name):
+    """One window's numbers (None when it failed), and the error line of a failed one."""
+    run = f"{runs}/{k}/{name}"
+    if not os.path.exists(f"{run}/analysis/channel.json") or not os.path.exists(f"{run}/steady/series.csv"):
+        log = open(run + ".log").read().strip().splitlines() if os.path.exists(run + ".log") else []
+        return None, next((l for l in reversed(log) if l.startswith("error")), log[-1] if log else "no summary")
+    s = json.load(open(f"{run}/summary.json")); c = json.load(open(f"{run}/analysis/channel.json"))
+    rows = [r for r in csv.DictReader(open(f"{run}/thermo.csv")) if float(r["time"]) >= relax]
+    series = [r for r in csv.DictReader(open(f"{run}/steady/series.csv")) if float(r["time"]) >= relax]
+    mean = lambda rs, key: sum(float(r[key]) for r in rs) / len(rs)
+    dt = float(s["dt"])
+    every = list(csv.DictReader(open(f"{run}/thermo.csv")))
+    span = float(every[-1]["time"]) - float(every[0]["time"])
+    bounces = lambda k: (float(every[-1][f"bounce_{k}"]) - float(every[0][f"bounce_{k}"])) / span
+    return {"plug": (c.get("plug") or {}).get("velocity", math.nan),
+            "colloid_bounces": bounces("colloid"), "fluid_bounces": bounces("fluid"),
+            "band": mean(series, "plug_velocity"),
+            "thickness": (c.get("layer") or {}).get("thickness_over_sigma", math.nan),
+            "kt_fluid": mean(rows, "kT_fluid"), "kt_colloid": mean(rows, "kT_colloid"),
+            "cpu": sum(map(float, open(run + ".time").read().split()[-2:])) / (s["steps"] * dt),
+            "phases": {p: t / (s["steps"] * dt) for p, t in s.get("phase_seconds", {}).items()}}, ""
+def stat(v):
+    """Mean and standard error over the starts."""
+    v = [x for x in v if math.isfinite(x)]
+    if not v:
+        return math.nan, math.nan
+    m = sum(v) / len(v)
+    return m, (sum((x - m) ** 2 for x in v) / (len(v) - 1) / len(v)) ** 0.5 if len(v) > 1 else math.nan
+keys = ["plug", "band", "thickness", "kt_fluid", "kt_colloid"]
+phases = ["pair_forces", "gather", "neighbor", "friction", "integrate", "walls", "body_force"]
+out = []
+for entry in plan:
+    name, dts = entry.split("|")
+    for dt in dts.split():
+        row = {"integrator": name, "dt": dt, "window": window}
+        arms, reasons = [], []
+        for k in range(1, starts + 1):
+            a, why = arm(k, f"{name}-dt{dt}")
+            ref, _ = arm(k, reference)
+            if a is None:
+                reasons.append(why)
+            elif ref is not None:
+                arms.append((a, ref))
+        if reasons or not arms:
+            row |= {"status": "failed", "reason": (reasons or ["no reference"])[0].replace(",", ";").replace('"', "'"),
+                    "starts": len(arms)}
+            out.append(row); continue
+        row |= {"status": "ok", "reason": "", "starts": len(arms)}
+        row["cpu_seconds_per_tau"] = sum(a["cpu"] for a, _ in arms) / len(arms)
+        # Bounce-backs per τ at the walls (the whole window), which grow with Δt where particles overshoot.
+        for k in ("colloid", "fluid"):
+            row[f"{k}_bounces_per_tau"] = sum(a[f"{k}_bounces"] for a, _ in arms) / len(arms)
+        for p in phases:
+            row[f"cpu_{p}"] = sum(a["phases"].get(p, 0.0) for a, _ in arms) / len(arms)
+        for key in keys:
+            row[key], row[f"{key}_err"] = stat([a[key] for a, _ in arms])
+            # The paired difference, relative to the reference's mean over the same starts.
+            d, e = stat([a[key] - r[key] for a, r in arms])
+            scale = stat([r[key] for _, r in arms])[0]
+            row[f"{key}_diff"], row[f"{key}_diff_err"] = d / scale, e / scale
+        out.append(row)
+cols = ["integrator", "dt", "status", "reason", "window", "starts", "cpu_seconds_per_tau"] + [f"cpu_{p}" for p in phases]
+cols += ["colloid_bounces_per_tau", "fluid_bounces_per_tau"]
+for key in keys:
+    cols += [key, f"{key}_err", f"{key}_diff", f"{key}_diff_err"]
+with open(table, "w", newline="") as fh:
+    w = csv.DictWriter(fh, cols); w.writeheader(); w.writerows(out)
+print(f"timestep: wrote {table}", file=sys.stderr)
 PY
-  done
-done
-echo "timestep: wrote $csv" >&2

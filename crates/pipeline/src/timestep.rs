@@ -366,6 +366,7 @@ pub fn sections() -> Vec<Section> {
                 let mut row = vec![r["integrator"].clone(), r["dt"].clone()];
                 row.extend(PHASES.iter().map(|p| f(num(r, &format!("cpu_{p}")), 3)));
                 row.push(f(num(r, "cpu_seconds_per_tau"), 3));
+                row.push(f(num(r, "colloid_bounces_per_tau"), 1));
                 row
             })
             .collect();
@@ -416,8 +417,8 @@ pub fn sections() -> Vec<Section> {
                     rows,
                 },
                 Table {
-                    caption: "Where the time goes: seconds per τ of each phase of the step (engine timers; one thread beside another run)".into(),
-                    header: ["integrator", "Δt"].iter().map(|s| s.to_string()).chain(PHASES.iter().map(|s| s.replace('_', " "))).chain(["total CPU".to_string()]).collect(),
+                    caption: "Where the time goes: seconds per τ of each phase of the step (engine timers, wall clock beside other runs, so they add up to more than the CPU seconds), and the colloids' bounce-backs at the walls per τ".into(),
+                    header: ["integrator", "Δt"].iter().map(|s| s.to_string()).chain(PHASES.iter().map(|s| s.replace('_', " "))).chain(["total CPU".to_string(), "colloid bounce-backs / τ".to_string()]).collect(),
                     rows: phases,
                 },
             ],
