@@ -399,7 +399,7 @@ pub fn sections() -> Vec<Section> {
                 format!(
                     "Cheapest Δt per integrator with the paired plug velocity within {:.0} % and both species' kT within \
                      {:.0} % of the reference (the issue's bounds): {}. A window is {} of the plug's relaxation time \
-                     (≈ 200 τ: docs/validation.md), so the plug's difference is that of its early response, not \
+                     (≈ 240 τ: docs/validation.md), so the plug's difference is that of its early response, not \
                      the steady state's.",
                     100.0 * PLUG_BOUND,
                     100.0 * EQUILIBRIUM_BOUND,
@@ -603,7 +603,7 @@ pub fn chart(id: &str) -> Result<Chart> {
             );
             bounds(&mut c, 100.0 * PLUG_BOUND, "the issue's ±2 %");
             c.note = Some(format!(
-                "{PAIRED} 40 τ windows: the early response (the plug relaxes in ≈ 200 τ)."
+                "{PAIRED} 40 τ windows: the early response (the plug relaxes in ≈ 240 τ)."
             ));
             c
         }
