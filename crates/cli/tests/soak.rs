@@ -70,6 +70,7 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
         .expect("reference");
     assert!(status.success());
     let uninterrupted = started.elapsed();
+    let pace = (uninterrupted.as_secs_f64() / 6.0).max(1.0);
     let want_state = summary_state(&reference);
     let want_frames = frames(&reference);
     let want_thermo = std::fs::read_to_string(reference.join("thermo.csv")).expect("thermo");
@@ -100,8 +101,9 @@ fn a_run_killed_and_damaged_many_times_ends_identical_or_is_refused_clearly() {
             .stderr(Stdio::piped())
             .spawn()
             .expect("spawn");
-        // A random moment between 0.05 and 0.65 s (the run takes about 6 s uninterrupted).
-        let delay = Duration::from_millis(50 + rng.below(600) as u64);
+        // A random moment between 0.05 and 0.65 s of a machine on which the run takes 6 s uninterrupted, stretched
+        // on a slower one (so that a round still gets as far into the run, and the run still ends).
+        let delay = Duration::from_millis(50 + rng.below(600) as u64).mul_f64(pace);
         let deadline = Instant::now() + delay;
         let mut exited = None;
         while Instant::now() < deadline {
