@@ -209,8 +209,10 @@ impl ExtendedLists {
                             let last = wrap(2, end).0;
                             let code = (sx * 9 + sy * 3 + sz) as u8;
                             let sh = shifts[code as usize];
-                            let column = grid.index([cx, cy, first])..=grid.index([cx, cy, last]);
-                            let range = grid.span_members(*column.start(), *column.end());
+                            let range = grid.span_members(
+                                grid.index([cx, cy, first]),
+                                grid.index([cx, cy, last]),
+                            );
                             let start = range.start;
                             let (xr, yr, zr, sr) = (
                                 &x[range.clone()],

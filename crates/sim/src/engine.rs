@@ -62,8 +62,6 @@ pub struct Engine {
     /// Under BAOAB, the sweep's stress per class and particle id, taken at the midpoint where its impulses
     /// acted (the list may be rebuilt before the step ends, which would orphan the sweep's slots).
     sweep_stress: Vec<Vec<[f64; 6]>>,
-    /// The step whose sweep `sweep_stress` holds (None: no step of this engine has cached it).
-    sweep_stress_step: Option<u64>,
     /// Whether the stress of the coming steps will be read ([`Engine::request_stress`]); caching the BAOAB
     /// sweep's stress costs as much as the sweep, so a session that samples the stress every few hundred steps
     /// turns it off in between.
@@ -327,7 +325,6 @@ impl Engine {
                 }
             ),
             sweep_stress: Vec::new(),
-            sweep_stress_step: None,
             stress_requested: true,
             sweep_stress_skipped: false,
             bounce,
@@ -440,9 +437,8 @@ impl Engine {
         }
         if !self.sweep_at_midpoint {
             self.add_sweep_stress(&mut out);
-        } else if self.sweep_stress_step != Some(self.step) {
-            assert!(
-                !self.sweep_stress_skipped,
+        } else if self.sweep_stress_skipped {
+            panic!(
                 "particle_stress at step {} under BAOAB, whose sweep ran without request_stress(true)",
                 self.step
             );
@@ -489,12 +485,12 @@ impl Engine {
 
     /// Under BAOAB, right after the sweep: its stress by particle id (see `sweep_stress`).
     fn cache_sweep_stress(&mut self) {
-        self.sweep_stress_step = None;
+        // Every BAOAB step either refreshes the cache or marks it skipped, so a cache not marked is this step's
+        // (or empty, before the first step of a fresh or restored engine).
         self.sweep_stress_skipped = !self.stress_requested;
         if !self.stress_requested {
             return;
         }
-        self.sweep_stress_step = Some(self.step);
         let p = &self.particles;
         let mut by_slot = vec![vec![[0.0; 6]; p.len()]; self.stress_classes.len()];
         self.add_sweep_stress(&mut by_slot);
