@@ -36,6 +36,8 @@ integrator_table() {
     groot-warren-0.65) printf 'kind = "groot-warren"\nlambda = 0.65' ;;
     shardlow) printf 'kind = "shardlow"' ;;
     shardlow-baoab) printf 'kind = "shardlow"\norder = "baoab"' ;;
+    shardlow-baoab-ou) printf 'kind = "shardlow"\norder = "baoab"\nexact_wall_drift = true' ;;
+    shardlow-baoab-lub*) printf 'kind = "shardlow"\norder = "baoab"\nlubrication_sweeps = %s' "${1#shardlow-baoab-lub}" ;;
     shardlow-sub*) printf 'kind = "shardlow"\ncolloid_substeps = %s' "${1#shardlow-sub}" ;;
   esac
 }
@@ -212,6 +214,9 @@ plan=(
   "shardlow|0.01 0.03"
   "shardlow-sub4|0.03"
   "shardlow-baoab|0.01 0.02 0.03 0.04 0.05"
+  "shardlow-baoab-ou|0.02 0.03 0.04 0.05"
+  "shardlow-baoab-lub4|0.02 0.03 0.04 0.05"
+  "shardlow-baoab-lub8|0.03 0.05"
 )
 reference="velocity-verlet-dt0.0025"
 for entry in "${plan[@]}"; do
@@ -243,13 +248,25 @@ arm() {
   if [ -f "$run/summary.json" ] && [ ! -f "$run/steady/series.csv" ]; then
     "$bin" analyze steady "$run" --out "$run/steady" > /dev/null 2>> "$run.log" || true
   fi
+  # The species' temperature profiles in the thermo's slabs of 0.25 (frames: end-of-step velocities), for the
+  # colloids' temperature away from the walls and in the layer at them.
+  if [ -f "$run/summary.json" ] && [ ! -f "$run/bins/bins.csv" ]; then
+    "$bin" analyze bins "$run" --width 0.25 --from "$relax" --out "$run/bins" > /dev/null 2>> "$run.log" || true
+  fi
 }
-jobs_list=()
-for k in $(seq 1 "$starts"); do
+# The reference first, then the integrators named in FIRST (space-separated), then the rest: each integrator and
+# Δt from every start before the next, so that a study stopped early has whole rows.
+pairs=("velocity-verlet 0.0025")
+for pass in first rest; do
   for entry in "${plan[@]}"; do
     IFS='|' read -r name dts <<<"$entry"
-    for dt in $dts; do jobs_list+=("$k $name $dt"); done
+    case " ${FIRST:-} " in *" $name "*) [ $pass = first ] || continue ;; *) [ $pass = rest ] || continue ;; esac
+    for dt in $dts; do [ "$name-dt$dt" = "$reference" ] || pairs+=("$name $dt"); done
   done
+done
+jobs_list=()
+for pair in "${pairs[@]}"; do
+  for k in $(seq 1 "$starts"); do jobs_list+=("$k $pair"); done
 done
 for job in "${jobs_list[@]}"; do
   while [ "$(jobs -rp | wc -l)" -ge "$lanes" ]; do wait -n || true; done
@@ -263,7 +280,7 @@ window = 4 * relax
 def arm(k, name):
     """One window's numbers (None when it failed), and the error line of a failed one."""
     run = f"{runs}/{k}/{name}"
-    if not os.path.exists(f"{run}/analysis/channel.json") or not os.path.exists(f"{run}/steady/series.csv"):
+    if not all(os.path.exists(f"{run}/{f}") for f in ("analysis/channel.json", "steady/series.csv", "bins/bins.csv")):
         log = open(run + ".log").read().strip().splitlines() if os.path.exists(run + ".log") else []
         return None, next((l for l in reversed(log) if l.startswith("error")), log[-1] if log else "no summary")
     s = json.load(open(f"{run}/summary.json")); c = json.load(open(f"{run}/analysis/channel.json"))
@@ -274,7 +291,18 @@ def arm(k, name):
     every = list(csv.DictReader(open(f"{run}/thermo.csv")))
     span = float(every[-1]["time"]) - float(every[0]["time"])
     bounces = lambda k: (float(every[-1][f"bounce_{k}"]) - float(every[0][f"bounce_{k}"])) / span
+    # The colloids' temperature from the frames' slabs, weighted by their count: in the core (slabs ≥ 12 r_c from
+    # the surfaces), in the layers within 5 r_c of them, and over the whole channel (whose ratio to the thermo's
+    # half-step kT_colloid is the frames' end-of-step bias).
+    surfaces = (1.0, 51.0)  # the paper-scale scene's planar surfaces (t_w = 1, L_y = 52)
+    slabs = [(float(b["y"]), float(b["n_colloid"]), float(b["kT_colloid"]), float(b["kT_fluid"]))
+             for b in csv.DictReader(open(f"{run}/bins/bins.csv"))]
+    def slab_kt(keep, k=2):
+        w = [(sl[1], sl[k]) for sl in slabs if keep(min(sl[0] - surfaces[0], surfaces[1] - sl[0])) and math.isfinite(sl[k]) and sl[1] > 0]
+        return sum(n * t for n, t in w) / sum(n for n, _ in w) if w else math.nan
     return {"plug": (c.get("plug") or {}).get("velocity", math.nan),
+            "kt_colloid_core": slab_kt(lambda d: d >= 12.0), "kt_colloid_layer": slab_kt(lambda d: d < 5.0),
+            "kt_colloid_frames": slab_kt(lambda d: True), "kt_fluid_core": slab_kt(lambda d: d >= 12.0, 3),
             "colloid_bounces": bounces("colloid"), "fluid_bounces": bounces("fluid"),
             "band": mean(series, "plug_velocity"),
             "thickness": (c.get("layer") or {}).get("thickness_over_sigma", math.nan),
@@ -288,7 +316,8 @@ def stat(v):
         return math.nan, math.nan
     m = sum(v) / len(v)
     return m, (sum((x - m) ** 2 for x in v) / (len(v) - 1) / len(v)) ** 0.5 if len(v) > 1 else math.nan
-keys = ["plug", "band", "thickness", "kt_fluid", "kt_colloid"]
+keys = ["plug", "band", "thickness", "kt_fluid", "kt_colloid", "kt_colloid_core", "kt_colloid_layer",
+        "kt_colloid_frames", "kt_fluid_core"]
 phases = ["pair_forces", "gather", "neighbor", "friction", "integrate", "walls", "body_force"]
 out = []
 for entry in plan:

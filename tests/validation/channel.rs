@@ -62,8 +62,12 @@ struct PlanarChannel {
     bounce_rate: f64,
 }
 
-fn channel_scene(a_wall: f64) -> Scene {
-    scene("channel-validation.toml", &[&format!("pairs.1.a={a_wall}")])
+fn channel_scene(a_wall: f64, extra: &[&str]) -> Scene {
+    let a = format!("pairs.1.a={a_wall}");
+    let sets: Vec<&str> = std::iter::once(a.as_str())
+        .chain(extra.iter().copied())
+        .collect();
+    scene("channel-validation.toml", &sets)
 }
 
 /// The parabola c₀ + c₁y + c₂y² of the profile's v_x over bins in [lo, hi].
@@ -76,8 +80,8 @@ fn parabola(rows: &[ProfileRow], lo: f64, hi: f64) -> Vec<f64> {
     polyfit(&y, &v, 2)
 }
 
-fn measure_planar(a_wall: f64) -> PlanarChannel {
-    let s = channel_scene(a_wall);
+fn measure_planar(a_wall: f64, extra: &[&str]) -> PlanarChannel {
+    let s = channel_scene(a_wall, extra);
     let c = s.walls.as_ref().expect("walls").channel;
     let f_d = 0.03;
     let (y0, y1) = (c.thickness, c.ly - c.thickness);
@@ -172,7 +176,7 @@ fn measure_planar(a_wall: f64) -> PlanarChannel {
 /// The standard walls (a = 9.01), measured once and shared by the tests below.
 fn standard_planar() -> &'static PlanarChannel {
     static ONCE: OnceLock<PlanarChannel> = OnceLock::new();
-    ONCE.get_or_init(|| measure_planar(9.01))
+    ONCE.get_or_init(|| measure_planar(9.01, &[]))
 }
 
 #[test]
@@ -198,8 +202,8 @@ fn planar_poiseuille_flow_has_the_bulk_viscosity_no_slip_and_a_flat_temperature(
         100.0 * rel
     );
     eprintln!(
-        "slip: contact {:+.4} ± {:.4}, interior parabola {:+.4} (slip length {:.3})",
-        m.slip_ratio, m.slip_stderr, m.apparent_slip, m.slip_length
+        "centre velocity {:.4}; slip: contact {:+.4} ± {:.4}, interior parabola {:+.4} (slip length {:.3})",
+        m.centre_velocity, m.slip_ratio, m.slip_stderr, m.apparent_slip, m.slip_length
     );
     assert!(
         m.slip_ratio.abs() < 0.03,
@@ -235,30 +239,28 @@ fn planar_poiseuille_flow_has_the_bulk_viscosity_no_slip_and_a_flat_temperature(
 
 #[test]
 fn the_wall_repulsion_sets_the_near_wall_layering() {
-    let mut scan: Vec<PlanarChannel> = [5.0, 15.0, 25.0].into_iter().map(measure_planar).collect();
-    scan.push(standard_planar().clone());
-    scan.sort_by(|a, b| a.a_wall.total_cmp(&b.a_wall));
+    // The layering forms within a few τ and the bounce-back rate is the near-wall fluid's thermal crossing, so a
+    // fifth of the standard run (95 τ from rest, the last 60 sampled) resolves both far beyond the differences
+    // between the four walls (contact density 3.4 to 1.1 of the interior, bounce rates 4·10⁻³ to 1·10⁻³); the flow
+    // is not developed in that time, so the scan reports no viscosity or slip (the standard run's are above).
+    let short = ["run.steps=9500"];
+    let scan: Vec<PlanarChannel> = [5.0, 9.01, 15.0, 25.0]
+        .into_iter()
+        .map(|a| measure_planar(a, &short))
+        .collect();
     let mut table = String::from(
         "| wall–fluid a | interior density | contact density / interior | first minimum (depth) | \
-         centre velocity | slip / centre velocity | interior parabola at the wall / centre (slip length) | \
-         η (channel) | bounce-backs per fluid particle-step |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+         bounce-backs per fluid particle-step |\n\
+         | --- | --- | --- | --- | --- |\n",
     );
     for m in &scan {
         let _ = writeln!(
             table,
-            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:+.4} ± {:.4} | {:+.4} ({:+.3}) | {:.3} ± {:.3} | {:.2e} |",
+            "| {} | {:.3} | {:.3} | {:.3} | {:.2e} |",
             m.a_wall,
             m.interior_density,
             m.contact_density / m.interior_density,
             m.first_minimum,
-            m.centre_velocity,
-            m.slip_ratio,
-            m.slip_stderr,
-            m.apparent_slip,
-            m.slip_length,
-            m.eta,
-            m.eta_stderr,
             m.bounce_rate
         );
     }
@@ -267,7 +269,8 @@ fn the_wall_repulsion_sets_the_near_wall_layering() {
         "wall-repulsion-scan.md",
         &format!(
             "# Wall–fluid repulsion scan\n\nPlanar channel of `pipelines/scenes/channel-validation.toml` \
-             (h = 10, F_D = 0.03, Δt = 0.01), profiles in bins of {WIDTH} r_c; contact density = the densest \
+             (h = 10, F_D = 0.03, Δt = 0.01), 9 500 steps from rest, the last 6 000 sampled (the layering, not \
+             the developed flow), profiles in bins of {WIDTH} r_c; contact density = the densest \
              bin within 1 r_c of a surface, over the interior density (the fit region); written by \
              `tests/validation/channel.rs`.\n\n{table}"
         ),
@@ -280,7 +283,12 @@ fn the_wall_repulsion_sets_the_near_wall_layering() {
             w[0].a_wall,
             w[1].a_wall
         );
-        assert!(w[0].bounce_rate > w[1].bounce_rate);
+        assert!(
+            w[0].bounce_rate > w[1].bounce_rate,
+            "bounce-back rate does not fall from a = {} to a = {}",
+            w[0].a_wall,
+            w[1].a_wall
+        );
     }
 }
 

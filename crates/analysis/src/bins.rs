@@ -88,6 +88,10 @@ pub struct Bin {
     pub density: Vec<Stat>,
     /// Mean v_x per species (r_c/τ; NaN where a species never enters the bin).
     pub vx_species: Vec<Stat>,
+    /// Per species, its kinetic temperature in the bin (energy): m·Σ|v − v̄|² / (3(n − 1)) per frame, v̄ the
+    /// species' mean velocity in the bin and frame (the thermo's peculiar temperature at this bin width), summed
+    /// over the frames; NaN where fewer than two of the species' particles ever share the bin.
+    pub kt_species: Vec<Stat>,
     /// Local solid fraction of the colloids (sphere–slab volumes), if the run has colloids.
     pub phi: Option<Stat>,
     /// Mass-weighted mean velocity.
@@ -153,8 +157,17 @@ impl Sums {
     fn particles(&self) -> usize {
         2 * self.species + 22 + 6 * self.classes
     }
+    fn vy(&self, s: usize) -> usize {
+        self.particles() + 1 + s
+    }
+    fn vz(&self, s: usize) -> usize {
+        self.particles() + 1 + self.species + s
+    }
+    fn speed2(&self, s: usize) -> usize {
+        self.particles() + 1 + 2 * self.species + s
+    }
     fn len(&self) -> usize {
-        self.particles() + 1
+        self.particles() + 1 + 3 * self.species
     }
 }
 
@@ -361,6 +374,22 @@ impl Profile {
             );
         }
         aggs.push(len().cast(DataType::Float64).alias("N"));
+        // Per species Σ v_y, Σ v_z and Σ |v|², with Σ v_x above: the species' temperature in the bin.
+        let of_species = |sp: usize, e: Expr| {
+            when(col("species").eq(lit(sp as i32)))
+                .then(e)
+                .otherwise(lit(0.0))
+                .sum()
+        };
+        for (q, v) in ["vy", "vz"].iter().enumerate() {
+            for sp in 0..layout.species {
+                aggs.push(of_species(sp, col(*v)).alias(format!("{v}{sp}_{q}")));
+            }
+        }
+        let speed2 = col("vx") * col("vx") + col("vy") * col("vy") + col("vz") * col("vz");
+        for sp in 0..layout.species {
+            aggs.push(of_species(sp, speed2.clone()).alias(format!("vv{sp}")));
+        }
         let sums = by_part(run.frame_parts()?, |part| {
             base(part)
                 .with_columns(kinetic_terms.clone())
@@ -433,6 +462,23 @@ impl Profile {
             let vx_species = (0..layout.species)
                 .map(|sp| block_ratio(&series(layout.vx(sp)), &series(layout.count(sp)), blocks))
                 .collect();
+            let kt_species = run
+                .species
+                .iter()
+                .enumerate()
+                .map(|(sp, species)| {
+                    let n = series(layout.count(sp));
+                    let sums = [layout.vx(sp), layout.vy(sp), layout.vz(sp)].map(&series);
+                    let speed2 = series(layout.speed2(sp));
+                    let (mut num, mut den) = (vec![0.0; frames], vec![0.0; frames]);
+                    for f in (0..frames).filter(|&f| n[f] >= 2.0) {
+                        let mean2: f64 = sums.iter().map(|s| s[f] * s[f]).sum::<f64>() / n[f];
+                        num[f] = species.mass * (speed2[f] - mean2);
+                        den[f] = 3.0 * (n[f] - 1.0);
+                    }
+                    block_ratio(&num, &den, blocks)
+                })
+                .collect();
             let velocity = std::array::from_fn(|a| {
                 block_ratio(&series(layout.momentum(a)), &series(layout.mass()), blocks)
             });
@@ -488,6 +534,7 @@ impl Profile {
                 partial: hi - lo < w * (1.0 - 1e-9),
                 density,
                 vx_species,
+                kt_species,
                 phi,
                 velocity,
                 shear_rate: f64::NAN,

@@ -72,6 +72,9 @@ pub fn profile_frame(p: &Profile) -> PolarsResult<DataFrame> {
     for (s, name) in p.species.iter().enumerate() {
         stat(&mut cols, format!("vx_{name}"), &|b| b.vx_species[s]);
     }
+    for (s, name) in p.species.iter().enumerate() {
+        stat(&mut cols, format!("kT_{name}"), &|b| b.kt_species[s]);
+    }
     for (a, v) in ["vx", "vy", "vz"].iter().enumerate() {
         stat(&mut cols, (*v).into(), &|b| b.velocity[a]);
     }

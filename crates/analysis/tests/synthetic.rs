@@ -635,3 +635,33 @@ fn a_sweep_groups_runs_and_fits_across_them() {
         .expect("a singular yield-surface fit");
     assert!(e.contains("singular"), "{e}");
 }
+
+#[test]
+fn the_species_temperature_is_the_spread_about_its_own_bin_mean() {
+    // A v_x that is the same in every layer (shifting by frame) and v_y = ±0.3 alternating: in a bin of n fluid
+    // particles m·Σ|v − v̄|² / (3(n − 1)) = 0.09·n / (3(n − 1)) in every frame, the frame's common v_x dropping
+    // out. The two colloids sit in different bins, so no bin has a colloid temperature.
+    let field = Field {
+        vx: Box::new(|_, f| 2.0 + 0.1 * f as f64),
+    };
+    let dir = write_run(&scratch("temperature"), &field, 4, &[5.0, 12.0]);
+    let run = Run::open(&dir).unwrap();
+    for width in [0.5, 2.5] {
+        let p = Profile::compute(&run, &spec(width)).unwrap();
+        for b in p.bins.iter().filter(|b| b.lo >= WALL && b.hi <= LY - WALL) {
+            let n = PER_LAYER as f64 * (b.hi - b.lo) / DY;
+            let want = VY * VY * n / (3.0 * (n - 1.0));
+            let got = b.kt_species[0].mean;
+            assert!(
+                (got - want).abs() < 1e-6 * want,
+                "width {width}, bin at {}: fluid kT {got}, want {want}",
+                b.centre
+            );
+            assert!(
+                b.kt_species[1].mean.is_nan(),
+                "a lone colloid has no temperature"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

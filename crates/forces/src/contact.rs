@@ -117,6 +117,14 @@ impl ContactTable {
             .any(|e| e.double_layer.is_some())
     }
 
+    /// Whether any species pair has lubrication: what the lubrication sweeps repeat.
+    pub fn has_lubrication(&self) -> bool {
+        self.entries
+            .iter()
+            .flatten()
+            .any(|e| e.lubrication.is_some())
+    }
+
     pub fn is_empty(&self) -> bool {
         self.entries.iter().all(Option::is_none)
     }

@@ -45,6 +45,39 @@ impl PairFriction {
         let spread = (self.kt * inv_mu * (1.0 - c * c)).max(0.0).sqrt();
         (c * u + spread * g - u) / inv_mu
     }
+
+    /// For one body against a wall at rest (`inv_mu` = 1/m): the correction to add to a BAOAB step's normal
+    /// displacement ½·dt·(u₀ + u′), so that the step moves the body as the exact Ornstein–Uhlenbeck flow of
+    /// position and velocity does, starting at the sweep's velocity `u`; u′ is [`PairFriction::impulse`]'s new
+    /// velocity for the same `g`, `g2` an independent standard normal number. The flow's displacement has mean
+    /// u·(1 − c)/γ (c = e^{−γ·dt}, γ = ζ/m) and, with σ² = kT/m, variance σ²·(2γdt − 3 + 4c − c²)/γ² and
+    /// covariance σ²·(1 − c)²/γ with the new velocity (Uhlenbeck & Ornstein 1930; Chandrasekhar 1943, ch. II).
+    pub fn exact_drift(&self, u: f64, u0: f64, inv_mu: f64, dt: f64, g: f64, g2: f64) -> f64 {
+        let gamma = self.zeta * inv_mu;
+        let x = gamma * dt;
+        if x <= 0.0 {
+            return 0.0;
+        }
+        let one_minus_c = -(-x).exp_m1();
+        let c = 1.0 - one_minus_c;
+        let sigma2 = self.kt * inv_mu;
+        let var_v = sigma2 * one_minus_c * (1.0 + c);
+        // 2x − 3 + 4c − c² loses every digit to cancellation for small x, where it is 2x³/3 − x⁴/2 + ….
+        let shape = if x < 1e-2 {
+            x * x * x * (2.0 / 3.0 - x / 2.0 + x * x * 7.0 / 30.0)
+        } else {
+            2.0 * x - 3.0 + 4.0 * c - c * c
+        };
+        let var_x = sigma2 * shape / (gamma * gamma);
+        let cov = sigma2 * one_minus_c * one_minus_c / gamma;
+        let u_new = c * u + var_v.max(0.0).sqrt() * g;
+        let noise = if var_v > 0.0 {
+            cov / var_v.sqrt() * g + (var_x - cov * cov / var_v).max(0.0).sqrt() * g2
+        } else {
+            0.0
+        };
+        u * one_minus_c / gamma + noise - 0.5 * dt * (u0 + u_new)
+    }
 }
 
 /// One particle as the sweep reads and writes it, in one cache line: the pairs of a list reach their particles
@@ -119,6 +152,23 @@ impl FrictionSweep {
         out: &mut SlotForces,
         on_frozen: &mut impl FnMut(usize, [f64; 3]),
     ) {
+        self.sweep_part(list, noise, dt, None, friction, out, on_frozen);
+    }
+
+    /// With `part = Some((k, step_dt))`, part k of several sweeps of `list` that together make a step of
+    /// `step_dt`: the update over `dt` as [`FrictionSweep::sweep`], but adding each slot's impulse / `step_dt` to
+    /// `out` (which part 0 zeroes), so that after the last part `out` holds the step's total impulse / Δt.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sweep_part(
+        &mut self,
+        list: &PairSlots,
+        noise: Noise,
+        dt: f64,
+        part: Option<(usize, f64)>,
+        friction: impl Fn(usize, usize, f64) -> Option<PairFriction> + Sync,
+        out: &mut SlotForces,
+        on_frozen: &mut impl FnMut(usize, [f64; 3]),
+    ) {
         let rows = list.slot_rows();
         let (_, nbrs) = list.raw_rows();
         let codes = list.shift_codes();
@@ -164,25 +214,28 @@ impl FrictionSweep {
                     });
                 }
             });
-        self.apply(slots, dt, out, on_frozen);
+        self.apply(slots, part.unwrap_or((0, dt)), out, on_frozen);
     }
 
-    /// The serial second pass over the active pairs of the first.
+    /// The serial second pass over the active pairs of the first: the impulses / `step_dt` go into `out`, which
+    /// part 0 zeroes and later parts add to.
     fn apply(
         &mut self,
         slots: usize,
-        dt: f64,
+        (part, step_dt): (usize, f64),
         out: &mut SlotForces,
         on_frozen: &mut impl FnMut(usize, [f64; 3]),
     ) {
         out.resize(slots);
         let (force, virial) = out.parts_mut();
         let [fx, fy, fz] = force;
-        fx.fill(0.0);
-        fy.fill(0.0);
-        fz.fill(0.0);
-        virial.fill(0.0);
-        let inv_dt = 1.0 / dt;
+        if part == 0 {
+            fx.fill(0.0);
+            fy.fill(0.0);
+            fz.fill(0.0);
+            virial.fill(0.0);
+        }
+        let inv_dt = 1.0 / step_dt;
         let atoms = &mut self.atoms;
         for p in self.active.iter().flatten() {
             let (i, j, e) = (p.i as usize, p.j as usize, p.e);
@@ -196,7 +249,14 @@ impl FrictionSweep {
             }
             let f = [dp * e[0] * inv_dt, dp * e[1] * inv_dt, dp * e[2] * inv_dt];
             let k = p.slot as usize;
-            (fx[k], fy[k], fz[k], virial[k]) = (f[0], f[1], f[2], dp * inv_dt * p.r);
+            if part == 0 {
+                (fx[k], fy[k], fz[k], virial[k]) = (f[0], f[1], f[2], dp * inv_dt * p.r);
+            } else {
+                fx[k] += f[0];
+                fy[k] += f[1];
+                fz[k] += f[2];
+                virial[k] += dp * inv_dt * p.r;
+            }
             if wj == 0.0 {
                 on_frozen(j, [-f[0], -f[1], -f[2]]);
             }
@@ -277,5 +337,92 @@ mod tests {
         // Against a frozen point (1/m_j = 0) μ is the particle's mass.
         let dp = f.impulse(0.0, 1.0, 1.0, 1.0);
         assert!((dp - 1.3f64.sqrt()).abs() < 1e-12);
+    }
+
+    /// The BAOAB step of a free body against a wall, A(½Δt) O(Δt) A(½Δt) in the normal coordinate, with or
+    /// without the exact-drift correction: the mean square displacement over `steps` and the final ⟨u²⟩, over
+    /// `walkers` started from the stationary velocity distribution.
+    fn free_walkers(
+        exact: bool,
+        f: PairFriction,
+        m: f64,
+        dt: f64,
+        walkers: usize,
+        steps: usize,
+    ) -> (f64, f64) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut normal = move || {
+            let (u1, u2): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        };
+        let (mut msd, mut u2) = (0.0, 0.0);
+        for _ in 0..walkers {
+            let (mut x, mut u) = (0.0, (f.kt / m).sqrt() * normal());
+            for _ in 0..steps {
+                let u0 = u;
+                x += 0.5 * dt * u;
+                let (g, g2) = (normal(), normal());
+                let u_new = u + f.impulse(u, 1.0 / m, dt, g) / m;
+                if exact {
+                    x += f.exact_drift(u, u0, 1.0 / m, dt, g, g2);
+                }
+                u = u_new;
+                x += 0.5 * dt * u;
+            }
+            msd += x * x;
+            u2 += u * u;
+        }
+        (msd / walkers as f64, u2 / walkers as f64)
+    }
+
+    #[test]
+    fn the_exact_wall_drift_diffuses_at_kt_over_zeta() {
+        // Quantity: the diffusion of a free body of mass m under friction ζ (the colloid at the wall's ξ_min cap:
+        // m = 24.5, ζ = 2 820, Δt = 0.03, γΔt = 3.4). Reference: the Ornstein–Uhlenbeck flow, whose mean square
+        // displacement after t from the stationary state is 2D·(t − (1 − e^{−γt})/γ), D = kT/ζ, and whose ⟨u²⟩
+        // is kT/m. Tolerance: 4 standard errors of the estimates over 20 000 walkers (√(2/20 000) = 1 % each).
+        // Plain BAOAB, which redraws the velocity every step and drifts on it, diffuses at kT·Δt/(2m) here, 1.7×
+        // too fast: the check that the test can fail.
+        let (m, dt, steps, walkers) = (24.5, 0.03, 40, 20_000);
+        let f = PairFriction {
+            zeta: 2820.0,
+            kt: 1.0,
+        };
+        let gamma = f.zeta / m;
+        let t = steps as f64 * dt;
+        let expected = 2.0 * f.kt / f.zeta * (t - (1.0 - (-gamma * t).exp()) / gamma);
+        let tol = 4.0 * (2.0 / walkers as f64).sqrt();
+        let (msd, u2) = free_walkers(true, f, m, dt, walkers, steps);
+        assert!(
+            (msd / expected - 1.0).abs() < tol,
+            "exact drift: MSD {msd:.4e}, OU {expected:.4e}"
+        );
+        assert!(
+            (u2 * m / f.kt - 1.0).abs() < tol,
+            "exact drift: m<u²>/kT = {:.4}",
+            u2 * m
+        );
+        let (plain, _) = free_walkers(false, f, m, dt, walkers, steps);
+        eprintln!(
+            "MSD / OU: exact drift {:.4}, plain BAOAB {:.4} (γΔt/2 = {:.3}); m<u²>/kT {:.4}",
+            msd / expected,
+            plain / expected,
+            0.5 * gamma * dt,
+            u2 * m / f.kt
+        );
+        assert!(
+            plain / expected > 1.5,
+            "plain BAOAB: MSD {plain:.4e}, OU {expected:.4e}"
+        );
+        // Where γΔt ≪ 1 the correction's mean vanishes as −u·γ²Δt³/12: BAOAB's drift already resolves the
+        // friction there (γΔt = 0.05: next term 5 % of it).
+        let soft = PairFriction { zeta: m, kt: 1.0 };
+        let shift = soft.exact_drift(0.3, 0.3, 1.0 / m, 0.05, 0.0, 0.0);
+        let leading = -0.3 * 0.05f64.powi(3) / 12.0;
+        assert!(
+            (shift / leading - 1.0).abs() < 0.1,
+            "shift {shift:e}, leading term {leading:e}"
+        );
     }
 }

@@ -370,6 +370,31 @@ pub fn sections() -> Vec<Section> {
                 row
             })
             .collect();
+        let regions: Vec<Vec<String>> = t
+            .suspension
+            .iter()
+            .filter(|r| ok(r) && num(r, "kt_colloid_core").is_some())
+            .map(|r| {
+                let ratio = num(r, "kt_colloid_frames")
+                    .zip(num(r, "kt_colloid"))
+                    .map(|(a, b)| a / b);
+                vec![
+                    r["integrator"].clone(),
+                    r["dt"].clone(),
+                    pm(num(r, "kt_colloid_core"), num(r, "kt_colloid_core_err"), 4),
+                    paired_cell(r, "kt_colloid_core"),
+                    pm(
+                        num(r, "kt_colloid_layer"),
+                        num(r, "kt_colloid_layer_err"),
+                        3,
+                    ),
+                    paired_cell(r, "kt_colloid_layer"),
+                    f(ratio, 4),
+                    paired_cell(r, "kt_fluid_core"),
+                    f(num(r, "colloid_bounces_per_tau"), 1),
+                ]
+            })
+            .collect();
         let verdict: Vec<String> = integrators(&t.suspension)
             .iter()
             .map(|name| match cheapest_paired(&t.suspension, name) {
@@ -417,6 +442,11 @@ pub fn sections() -> Vec<Section> {
                     rows,
                 },
                 Table {
+                    caption: "Where the colloids are hot: their kT from the frames' slabs of 0.25 r_c (end-of-step velocities) in the core (≥ 12 r_c from the surfaces) and in the layers within 5 r_c of them, with paired differences (%); frames / thermo: the whole channel's frame kT over the thermo's half-step kT_colloid (the end-of-step bias); the fluid's core kT difference; the colloids' bounce-backs per τ".into(),
+                    header: ["integrator", "Δt", "kT_c core", "ΔkT_c core / %", "kT_c layer", "ΔkT_c layer / %", "frames / thermo", "ΔkT_f core / %", "colloid bounce-backs / τ"].map(String::from).to_vec(),
+                    rows: regions,
+                },
+                Table {
                     caption: "Where the time goes: seconds per τ of each phase of the step (engine timers, wall clock beside other runs, so they add up to more than the CPU seconds), and the colloids' bounce-backs at the walls per τ".into(),
                     header: ["integrator", "Δt"].iter().map(|s| s.to_string()).chain(PHASES.iter().map(|s| s.replace('_', " "))).chain(["total CPU".to_string(), "colloid bounce-backs / τ".to_string()]).collect(),
                     rows: phases,
@@ -428,10 +458,14 @@ pub fn sections() -> Vec<Section> {
     out
 }
 
-/// Per integrator, one line per (label, key) of the paired differences (%) against Δt, with ± one-error bars.
+/// Per integrator, one series per (label, key) of the paired differences (%) against Δt (solid, dashed, then
+/// markers alone), with ± one-error bars.
 fn paired_series(c: &mut Chart, rows: &[Row], keys: &[(&str, &str)]) {
     for (k, name) in integrators(rows).iter().enumerate() {
-        for ((label, key), style) in keys.iter().zip([Style::LinePoints, Style::Dashed]) {
+        for ((label, key), style) in
+            keys.iter()
+                .zip([Style::LinePoints, Style::Dashed, Style::Points])
+        {
             let pts: Vec<(f64, f64, f64)> = rows
                 .iter()
                 .filter(|r| ok(r) && r.get("integrator") == Some(name))
@@ -495,7 +529,10 @@ fn per_integrator(
     value: impl Fn(f64) -> Option<f64>,
 ) {
     for (k, name) in integrators(rows).iter().enumerate() {
-        for ((label, key), style) in keys.iter().zip([Style::LinePoints, Style::Dashed]) {
+        for ((label, key), style) in
+            keys.iter()
+                .zip([Style::LinePoints, Style::Dashed, Style::Points])
+        {
             let pts = rows
                 .iter()
                 .filter(|r| ok(r) && r.get("integrator") == Some(name))
@@ -616,7 +653,11 @@ pub fn chart(id: &str) -> Result<Chart> {
             paired_series(
                 &mut c,
                 &t.suspension,
-                &[("colloids", "kt_colloid"), ("fluid", "kt_fluid")],
+                &[
+                    ("colloids", "kt_colloid"),
+                    ("colloids, core", "kt_colloid_core"),
+                    ("fluid", "kt_fluid"),
+                ],
             );
             bounds(&mut c, 100.0 * EQUILIBRIUM_BOUND, "the issue's ±1 %");
             c.note = Some(PAIRED.into());

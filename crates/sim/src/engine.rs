@@ -23,6 +23,9 @@ const THERMO_BIN: f64 = 0.25;
 
 /// Particles per parallel task of the integrator loops (fixed: the split must not depend on the thread count).
 const CHUNK: usize = 4096;
+/// Mixed into the seed for the noise of lubrication sweep k > 0 of a step (k times this), so that each part of
+/// a step draws its own numbers.
+const LUBRICATION_PART: u64 = 0x9e37_79b9_7f4a_7c15;
 
 /// One scene's particles, neighbour list and forces, advanced step by step.
 ///
@@ -59,6 +62,10 @@ pub struct Engine {
     substeps: Option<ColloidSubsteps>,
     /// The splitting's sweep between two half drifts (BAOAB) rather than after the step (S1).
     sweep_at_midpoint: bool,
+    /// BAOAB only: the colloids in wall contact move along the normal by the exact flow of their wall friction.
+    exact_wall_drift: bool,
+    /// The lubrication pairs' sweeps per friction step (1: one, over Δt).
+    lubrication_sweeps: usize,
     /// Under BAOAB, the sweep's stress per class and particle id, taken at the midpoint where its impulses
     /// acted (the list may be rebuilt before the step ends, which would orphan the sweep's slots).
     sweep_stress: Vec<Vec<[f64; 6]>>,
@@ -324,6 +331,19 @@ impl Engine {
                     ..
                 }
             ),
+            exact_wall_drift: matches!(
+                scene.integrator,
+                Integrator::Shardlow {
+                    exact_wall_drift: true,
+                    ..
+                }
+            ),
+            lubrication_sweeps: match scene.integrator {
+                Integrator::Shardlow {
+                    lubrication_sweeps, ..
+                } => lubrication_sweeps,
+                Integrator::GrootWarren { .. } => 1,
+            },
             sweep_stress: Vec::new(),
             stress_requested: true,
             sweep_stress_skipped: false,
@@ -634,21 +654,65 @@ impl Engine {
                 &mut on_frozen,
             );
             let lubrication = |a, b, r2| contacts.friction(a, b, r2);
-            let gaussian = Noise::Gaussian(noise);
-            sweep.sweep(
-                ext.between(),
-                gaussian,
-                dt,
-                lubrication,
-                &mut split.contact,
-                &mut on_frozen,
-            );
+            // The stiff pairs (lubrication, ζΔt/μ up to 3 at Δt = 0.03) form chains through the packing to the
+            // wall, along which one pass of pair-by-pair updates carries a push only one pair further: with
+            // `lubrication_sweeps` = n they are swept n times over Δt/n, colloid pairs and wall alternating,
+            // each part with its own noise.
+            let sweeps = self.lubrication_sweeps;
+            let mut on_walls = [[0.0; 3]; 2];
+            for k in 0..sweeps {
+                let noise = if k == 0 {
+                    noise
+                } else {
+                    PairNoise::for_step(
+                        self.seed ^ (k as u64).wrapping_mul(LUBRICATION_PART),
+                        self.step,
+                    )
+                };
+                let part = (sweeps > 1).then_some((k, dt));
+                sweep.sweep_part(
+                    ext.between(),
+                    Noise::Gaussian(noise),
+                    dt / sweeps as f64,
+                    part,
+                    lubrication,
+                    &mut split.contact,
+                    &mut on_frozen,
+                );
+                if let Some(lub) = &mut self.wall_lubrication {
+                    let f = lub.sweep(
+                        p,
+                        &self.inv_mass,
+                        sweep,
+                        noise,
+                        dt / sweeps as f64,
+                        (k, dt),
+                        self.exact_wall_drift,
+                    );
+                    if k == 0 {
+                        on_walls = f;
+                    } else {
+                        for (total, f) in on_walls.iter_mut().zip(f) {
+                            for a in 0..3 {
+                                total[a] += f[a];
+                            }
+                        }
+                    }
+                }
+            }
+            if self.wall_lubrication.is_some() {
+                self.wall_lubrication_force = on_walls;
+            }
         }
         split.on_points = on_points;
-        if let Some(lub) = &mut self.wall_lubrication {
-            self.wall_lubrication_force = lub.sweep(p, &self.inv_mass, sweep, noise, dt);
-        }
         sweep.store(&mut self.particles.vel);
+        if let Some(lub) = &self.wall_lubrication {
+            for &(i, d) in lub.shifts() {
+                for a in 0..3 {
+                    self.particles.pos[a][i as usize] += d[a];
+                }
+            }
+        }
     }
 
     /// Bounce-backs so far, per species (in scene order).

@@ -25,9 +25,14 @@ pub enum Integrator {
     },
     /// Velocity Verlet on the conservative forces, then the exact pairwise friction sweep (Shardlow's S1 order);
     /// the colloids move in `colloid_substeps` substeps under their colloid–colloid forces ([`crate::substeps`]).
+    /// With `exact_wall_drift` (BAOAB only), the normal motion of a colloid in lubrication contact with the wall
+    /// is the exact Ornstein–Uhlenbeck flow of its wall friction ([`crate::walls::WallLubrication::sweep`]).
     Shardlow {
         colloid_substeps: usize,
         order: SplittingOrder,
+        exact_wall_drift: bool,
+        /// Sweeps of the lubrication pairs (colloid–colloid and colloid–wall) per step, over Δt/n each.
+        lubrication_sweeps: usize,
     },
 }
 

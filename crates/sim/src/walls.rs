@@ -226,6 +226,9 @@ pub struct WallLubrication {
     /// The forces of the last [`WallLubrication::apply`]: particle index, force on it, and the vector from the
     /// surface point to its centre (for the stress).
     last: Vec<(u32, [f64; 3], [f64; 3])>,
+    /// The position corrections of the last [`WallLubrication::sweep`] with its exact drift: particle index and
+    /// displacement.
+    shifts: Vec<(u32, [f64; 3])>,
 }
 
 impl WallLubrication {
@@ -240,6 +243,7 @@ impl WallLubrication {
             per_species,
             radius,
             last: Vec::new(),
+            shifts: Vec::new(),
         })
     }
 
@@ -306,6 +310,17 @@ impl WallLubrication {
     /// velocity relative to the wall at rest gets the exact update of [`plugflow_forces::friction`] over `dt`
     /// (μ = the colloid's mass, Gaussian noise keyed by its id and [`WALL_KEY`]), on the velocities `sweep` holds.
     /// Records impulse / Δt as the force (for the stress and the virial) and returns its reaction on each wall.
+    /// `(part, step_dt)`: this sweep over `dt` is part `part` of a step of `step_dt` (the lubrication sweeps of
+    /// the engine): the forces are impulse / `step_dt`, added to those of the earlier parts.
+    ///
+    /// With `exact_drift` (the BAOAB order, whose two half drifts around this sweep move the colloid by
+    /// ½Δt·(u₀ + u′) along the normal, u₀ the velocity they start from and u′ the swept one) it also records, for
+    /// [`WallLubrication::shifts`], the correction that makes the step's normal displacement that of the exact
+    /// Ornstein–Uhlenbeck flow of position and velocity under the friction γ = ζ/m: mean u·(1 − e^{−γΔt})/γ and
+    /// its noise, correlated with the velocity's (a second Gaussian keyed by the id and `WALL_KEY − 1`). Why:
+    /// where γΔt ≫ 1 (γΔt = 3.6 at the ξ_min cap for Δt = 0.03), drift–friction–drift makes a fresh thermal
+    /// velocity every step and moves the colloid by it, a diffusion kT·Δt/(2m) instead of kT/ζ, so the colloids
+    /// cross the capped gap and reach the bounce-back too often (docs/validation.md).
     pub fn sweep(
         &mut self,
         p: &Particles,
@@ -313,11 +328,17 @@ impl WallLubrication {
         sweep: &mut FrictionSweep,
         noise: PairNoise,
         dt: f64,
+        (part, step_dt): (usize, f64),
+        exact_drift: bool,
     ) -> [[f64; 3]; 2] {
         let mut on_walls = [[0.0; 3]; 2];
         let mut last = std::mem::take(&mut self.last);
-        last.clear();
-        for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species) {
+        if part == 0 {
+            last.clear();
+        }
+        let mut shifts = std::mem::take(&mut self.shifts);
+        shifts.clear();
+        for (k, (i, lub, n, gap, distance, side)) in self.contacts(&p.pos, &p.species).enumerate() {
             let w = inv_mass[p.species[i] as usize];
             let friction = PairFriction {
                 zeta: lub.friction(gap),
@@ -325,17 +346,38 @@ impl WallLubrication {
             };
             let mut v = sweep.velocity(i);
             let u = n[0] * v[0] + n[1] * v[1];
-            let dp = friction.impulse(u, w, dt, noise.gaussian(p.id[i], WALL_KEY));
-            let fv = n.map(|na| dp * na / dt);
+            let g = noise.gaussian(p.id[i], WALL_KEY);
+            let dp = friction.impulse(u, w, dt, g);
+            if exact_drift {
+                let u0 = n[0] * p.vel[0][i] + n[1] * p.vel[1][i];
+                let shift =
+                    friction.exact_drift(u, u0, w, dt, g, noise.gaussian(p.id[i], WALL_KEY - 1));
+                shifts.push((i as u32, n.map(|na| shift * na)));
+            }
+            let fv = n.map(|na| dp * na / step_dt);
             for a in 0..3 {
                 v[a] += dp * w * n[a];
                 on_walls[side][a] -= fv[a];
             }
             sweep.set_velocity(i, v);
-            last.push((i as u32, fv, n.map(|na| na * distance)));
+            if part == 0 {
+                last.push((i as u32, fv, n.map(|na| na * distance)));
+            } else {
+                // The positions, and with them the contacts and their order, are those of part 0.
+                for a in 0..3 {
+                    last[k].1[a] += fv[a];
+                }
+            }
         }
+        self.shifts = shifts;
         self.last = last;
         on_walls
+    }
+
+    /// The position corrections of the last sweep with `exact_drift` (particle index, displacement), to be added
+    /// after it, before the second half drift.
+    pub fn shifts(&self) -> &[(u32, [f64; 3])] {
+        &self.shifts
     }
 
     /// Adds the configurational stress of the last forces to `out[i]`: −½·r^a·F^b with r from the surface point

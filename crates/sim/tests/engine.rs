@@ -361,6 +361,11 @@ fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_r
         suspension(&["integrator.kind=shardlow"]),
         suspension(&["integrator.kind=shardlow", "integrator.colloid_substeps=4"]),
         suspension(&["integrator.kind=shardlow", "integrator.order=baoab"]),
+        suspension(&[
+            "integrator.kind=shardlow",
+            "integrator.order=baoab",
+            "integrator.lubrication_sweeps=4",
+        ]),
     ] {
         let one = run(&s, 1);
         let two = run(&s, 2);
@@ -412,15 +417,17 @@ fn the_splitting_integrator_is_bit_identical_for_any_thread_count_and_across_a_r
 /// the sweep's impulses / Δt beside the conservative forces, still sums to minus the virial of the pressure.
 #[test]
 fn the_splitting_integrator_conserves_momentum_and_its_stress_sums_to_the_virial() {
-    for order in ["s1", "baoab"] {
-        splitting_stress_sums_to_the_virial(order);
+    // Four lubrication sweeps add their impulses over the step: the stress must still hold all of them.
+    for (order, sweeps) in [("s1", 1), ("baoab", 1), ("baoab", 4)] {
+        splitting_stress_sums_to_the_virial(order, sweeps);
     }
 }
 
-fn splitting_stress_sums_to_the_virial(order: &str) {
+fn splitting_stress_sums_to_the_virial(order: &str, sweeps: u32) {
     let s = suspension(&[
         "integrator.kind=shardlow",
         &format!("integrator.order={order}"),
+        &format!("integrator.lubrication_sweeps={sweeps}"),
     ]);
     let e = run(&s, 2);
     let thermo = e.thermo();

@@ -305,3 +305,64 @@ fn bounce_backs_past_the_limit_stop_the_run_naming_the_species() {
         "{msg}"
     );
 }
+
+/// BAOAB's exact wall drift moves the colloids in the gap once more inside the step, after the sweep, and the
+/// lubrication sweeps update the colloid–wall pairs several times: with either the colloids must still never end
+/// a step inside a wall, the run must be the same bits for 1 and 2 threads and across a restart, and the option
+/// must change the trajectory (colloids do reach the gap: the body force drives them down).
+#[test]
+fn the_wall_options_of_baoab_keep_colloids_out_and_are_reproducible() {
+    use plugflow_sim::integrator::{Integrator, SplittingOrder};
+    let base = colloid_channel("sinusoid");
+    let with = |exact_wall_drift, lubrication_sweeps| Scene {
+        integrator: Integrator::Shardlow {
+            colloid_substeps: 1,
+            order: SplittingOrder::Baoab,
+            exact_wall_drift,
+            lubrication_sweeps,
+        },
+        ..base.clone()
+    };
+    let colloid = base
+        .species
+        .iter()
+        .position(|sp| sp.radius > 0.0)
+        .expect("colloids") as u16;
+    let steps = 400;
+    let run = |s: &Scene, threads, restart_at: Option<u64>| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let mut e = Engine::new(s).expect("engine");
+            let c = channel(&e);
+            while e.step_count() < steps {
+                if Some(e.step_count()) == restart_at {
+                    e = Engine::restore(s, e.state()).expect("restore");
+                }
+                e.step();
+                let p = e.particles();
+                for i in (0..p.len()).filter(|&i| p.species[i] == colloid) {
+                    let (x, y) = (p.pos[0][i], p.pos[1][i]);
+                    let d = c.nearest(x, y).distance;
+                    assert!(
+                        c.in_channel(x, y)
+                            && d >= 1.25 * (1.0 - plugflow_sim::walls::CONTACT_TOLERANCE),
+                        "step {}: colloid {} is {d} from the surface",
+                        e.step_count(),
+                        p.id[i]
+                    );
+                }
+            }
+            e.state_sha256()
+        })
+    };
+    let plain = run(&with(false, 1), 2, None);
+    for s in [with(true, 1), with(false, 4)] {
+        let one = run(&s, 1, None);
+        assert_eq!(one, run(&s, 2, None), "1 and 2 threads");
+        assert_eq!(one, run(&s, 2, Some(steps / 2 + 1)), "restart");
+        assert_ne!(one, plain, "the option changes nothing");
+    }
+}

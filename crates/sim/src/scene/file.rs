@@ -213,7 +213,21 @@ pub enum IntegratorSection {
         /// `fix shardlow`), `baoab` between two half drifts (the BAOAB order of Leimkuhler & Matthews).
         #[serde(default)]
         order: SplittingOrder,
+        /// With `order = "baoab"`: a colloid inside its lubrication gap at the wall has its motion along the wall
+        /// normal and its wall friction solved together, as the exact Ornstein–Uhlenbeck flow of position and
+        /// velocity over Δt, instead of drift, friction, drift (docs/model.md).
+        #[serde(default)]
+        exact_wall_drift: bool,
+        /// The lubrication sweeps per step: the colloid–colloid and colloid–wall lubrication pairs are swept this
+        /// many times over Δt/n each, alternating, after the DPD pairs' one sweep over Δt (docs/model.md); 1 is the
+        /// plain sweep.
+        #[serde(default = "default_lubrication_sweeps")]
+        lubrication_sweeps: u32,
     },
+}
+
+fn default_lubrication_sweeps() -> u32 {
+    1
 }
 
 impl Default for IntegratorSection {

@@ -258,7 +258,27 @@ impl Scene {
             IntegratorSection::Shardlow {
                 colloid_substeps,
                 order,
+                exact_wall_drift,
+                lubrication_sweeps,
             } => {
+                if !(1..=MAX_SUBSTEPS).contains(&lubrication_sweeps) {
+                    return Err(c.bad(
+                        "integrator.lubrication_sweeps",
+                        format!("must lie in [1, {MAX_SUBSTEPS}], got {lubrication_sweeps}"),
+                    ));
+                }
+                if exact_wall_drift && lubrication_sweeps > 1 {
+                    return Err(c.bad(
+                        "integrator.exact_wall_drift",
+                        "goes with lubrication_sweeps = 1 only (its correction is that of one sweep over Δt)".into(),
+                    ));
+                }
+                if exact_wall_drift && order != SplittingOrder::Baoab {
+                    return Err(c.bad(
+                        "integrator.exact_wall_drift",
+                        "goes with order = \"baoab\" only (the S1 order has no drift around its sweep)".into(),
+                    ));
+                }
                 if colloid_substeps > 1 && order == SplittingOrder::Baoab {
                     return Err(c.bad(
                         "integrator.colloid_substeps",
@@ -274,6 +294,8 @@ impl Scene {
                 Integrator::Shardlow {
                     colloid_substeps: colloid_substeps as usize,
                     order,
+                    exact_wall_drift,
+                    lubrication_sweeps: lubrication_sweeps as usize,
                 }
             }
         };
@@ -300,6 +322,18 @@ impl Scene {
             return Err(c.bad(
                 "integrator.colloid_substeps",
                 "the scene declares no colloid–colloid double layer to substep".into(),
+            ));
+        }
+        if let Integrator::Shardlow {
+            lubrication_sweeps: 2..,
+            ..
+        } = integrator
+            && !contacts.has_lubrication()
+            && wall_lubrication.iter().all(Option::is_none)
+        {
+            return Err(c.bad(
+                "integrator.lubrication_sweeps",
+                "the scene declares no lubrication to sweep".into(),
             ));
         }
         let radius: Vec<f64> = species.iter().map(|s| s.radius).collect();
