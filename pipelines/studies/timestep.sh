@@ -37,6 +37,7 @@ integrator_table() {
     shardlow) printf 'kind = "shardlow"' ;;
     shardlow-baoab) printf 'kind = "shardlow"\norder = "baoab"' ;;
     shardlow-baoab-ou) printf 'kind = "shardlow"\norder = "baoab"\nexact_wall_drift = true' ;;
+    shardlow-baoab-ou-lub*) printf 'kind = "shardlow"\norder = "baoab"\nexact_wall_drift = true\nlubrication_sweeps = %s' "${1#shardlow-baoab-ou-lub}" ;;
     shardlow-baoab-lub*) printf 'kind = "shardlow"\norder = "baoab"\nlubrication_sweeps = %s' "${1#shardlow-baoab-lub}" ;;
     shardlow-sub*) printf 'kind = "shardlow"\ncolloid_substeps = %s' "${1#shardlow-sub}" ;;
   esac
@@ -217,6 +218,7 @@ plan=(
   "shardlow-baoab-ou|0.02 0.03 0.04 0.05"
   "shardlow-baoab-lub4|0.02 0.03 0.04 0.05"
   "shardlow-baoab-lub8|0.03 0.05"
+  "shardlow-baoab-ou-lub4|0.02 0.03 0.05"
 )
 reference="velocity-verlet-dt0.0025"
 for entry in "${plan[@]}"; do

@@ -49,14 +49,25 @@ impl PairFriction {
     /// For one body against a wall at rest (`inv_mu` = 1/m): the correction to add to a BAOAB step's normal
     /// displacement ½·dt·(u₀ + u′), so that the step moves the body as the exact Ornstein–Uhlenbeck flow of
     /// position and velocity does, starting at the sweep's velocity `u`; u′ is [`PairFriction::impulse`]'s new
-    /// velocity for the same `g`, `g2` an independent standard normal number. The flow's displacement has mean
-    /// u·(1 − c)/γ (c = e^{−γ·dt}, γ = ζ/m) and, with σ² = kT/m, variance σ²·(2γdt − 3 + 4c − c²)/γ² and
-    /// covariance σ²·(1 − c)²/γ with the new velocity (Uhlenbeck & Ornstein 1930; Chandrasekhar 1943, ch. II).
+    /// velocity for the same `g`, `g2` an independent standard normal number (see [`PairFriction::ou_step`]).
     pub fn exact_drift(&self, u: f64, u0: f64, inv_mu: f64, dt: f64, g: f64, g2: f64) -> f64 {
+        if self.zeta * inv_mu * dt <= 0.0 {
+            return 0.0;
+        }
+        let (travelled, u_new) = self.ou_step(u, inv_mu, dt, g, g2);
+        travelled - 0.5 * dt * (u0 + u_new)
+    }
+
+    /// For one body against a wall at rest (`inv_mu` = 1/m): the exact Ornstein–Uhlenbeck flow of position and
+    /// velocity over `dt` from the velocity `u`, as (displacement, new velocity), the new velocity that of
+    /// [`PairFriction::impulse`] for the same `g`, `g2` an independent standard normal number. The displacement
+    /// has mean u·(1 − c)/γ (c = e^{−γ·dt}, γ = ζ/m) and, with σ² = kT/m, variance σ²·(2γdt − 3 + 4c − c²)/γ² and
+    /// covariance σ²·(1 − c)²/γ with the new velocity (Uhlenbeck & Ornstein 1930; Chandrasekhar 1943, ch. II).
+    pub fn ou_step(&self, u: f64, inv_mu: f64, dt: f64, g: f64, g2: f64) -> (f64, f64) {
         let gamma = self.zeta * inv_mu;
         let x = gamma * dt;
         if x <= 0.0 {
-            return 0.0;
+            return (u * dt, u);
         }
         let one_minus_c = -(-x).exp_m1();
         let c = 1.0 - one_minus_c;
@@ -76,7 +87,7 @@ impl PairFriction {
         } else {
             0.0
         };
-        u * one_minus_c / gamma + noise - 0.5 * dt * (u0 + u_new)
+        (u * one_minus_c / gamma + noise, u_new)
     }
 }
 

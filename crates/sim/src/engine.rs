@@ -686,7 +686,7 @@ impl Engine {
                         sweep,
                         noise,
                         dt / sweeps as f64,
-                        (k, dt),
+                        (k, sweeps, dt),
                         self.exact_wall_drift,
                     );
                     if k == 0 {

@@ -229,6 +229,9 @@ pub struct WallLubrication {
     /// The position corrections of the last [`WallLubrication::sweep`] with its exact drift: particle index and
     /// displacement.
     shifts: Vec<(u32, [f64; 3])>,
+    /// Per contact of the sweep's parts so far, with the exact drift: the normal velocity the step's first half
+    /// drift used and the exact displacement of the parts so far.
+    travelled: Vec<(f64, f64)>,
 }
 
 impl WallLubrication {
@@ -244,6 +247,7 @@ impl WallLubrication {
             radius,
             last: Vec::new(),
             shifts: Vec::new(),
+            travelled: Vec::new(),
         })
     }
 
@@ -310,8 +314,9 @@ impl WallLubrication {
     /// velocity relative to the wall at rest gets the exact update of [`plugflow_forces::friction`] over `dt`
     /// (μ = the colloid's mass, Gaussian noise keyed by its id and [`WALL_KEY`]), on the velocities `sweep` holds.
     /// Records impulse / Δt as the force (for the stress and the virial) and returns its reaction on each wall.
-    /// `(part, step_dt)`: this sweep over `dt` is part `part` of a step of `step_dt` (the lubrication sweeps of
-    /// the engine): the forces are impulse / `step_dt`, added to those of the earlier parts.
+    /// `(part, parts, step_dt)`: this sweep over `dt` is part `part` of `parts` that make a step of `step_dt`
+    /// (the lubrication sweeps of the engine): the forces are impulse / `step_dt`, added to those of the earlier
+    /// parts, and the exact drift's correction comes with the last part.
     ///
     /// With `exact_drift` (the BAOAB order, whose two half drifts around this sweep move the colloid by
     /// ½Δt·(u₀ + u′) along the normal, u₀ the velocity they start from and u′ the swept one) it also records, for
@@ -328,13 +333,15 @@ impl WallLubrication {
         sweep: &mut FrictionSweep,
         noise: PairNoise,
         dt: f64,
-        (part, step_dt): (usize, f64),
+        (part, parts, step_dt): (usize, usize, f64),
         exact_drift: bool,
     ) -> [[f64; 3]; 2] {
         let mut on_walls = [[0.0; 3]; 2];
         let mut last = std::mem::take(&mut self.last);
+        let mut travelled = std::mem::take(&mut self.travelled);
         if part == 0 {
             last.clear();
+            travelled.clear();
         }
         let mut shifts = std::mem::take(&mut self.shifts);
         shifts.clear();
@@ -349,10 +356,21 @@ impl WallLubrication {
             let g = noise.gaussian(p.id[i], WALL_KEY);
             let dp = friction.impulse(u, w, dt, g);
             if exact_drift {
-                let u0 = n[0] * p.vel[0][i] + n[1] * p.vel[1][i];
-                let shift =
-                    friction.exact_drift(u, u0, w, dt, g, noise.gaussian(p.id[i], WALL_KEY - 1));
-                shifts.push((i as u32, n.map(|na| shift * na)));
+                // The colloid moves by each part's exact flow from the velocity the colloid pairs' part before it
+                // left; the correction, after the last part, is their sum less the half drifts' ½Δt·(u₀ + u′)
+                // (with one part, `PairFriction::exact_drift`).
+                let g2 = noise.gaussian(p.id[i], WALL_KEY - 1);
+                let (d, u_new) = friction.ou_step(u, w, dt, g, g2);
+                if part == 0 {
+                    travelled.push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], d));
+                } else {
+                    travelled[k].1 += d;
+                }
+                if part + 1 == parts && friction.zeta * w * dt > 0.0 {
+                    let (u0, sum) = travelled[k];
+                    let shift = sum - 0.5 * step_dt * (u0 + u_new);
+                    shifts.push((i as u32, n.map(|na| shift * na)));
+                }
             }
             let fv = n.map(|na| dp * na / step_dt);
             for a in 0..3 {
@@ -370,6 +388,7 @@ impl WallLubrication {
             }
         }
         self.shifts = shifts;
+        self.travelled = travelled;
         self.last = last;
         on_walls
     }

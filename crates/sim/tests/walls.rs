@@ -359,7 +359,7 @@ fn the_wall_options_of_baoab_keep_colloids_out_and_are_reproducible() {
         })
     };
     let plain = run(&with(false, 1), 2, None);
-    for s in [with(true, 1), with(false, 4)] {
+    for s in [with(true, 1), with(false, 4), with(true, 4)] {
         let one = run(&s, 1, None);
         assert_eq!(one, run(&s, 2, None), "1 and 2 threads");
         assert_eq!(one, run(&s, 2, Some(steps / 2 + 1)), "restart");

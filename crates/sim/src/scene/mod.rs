@@ -261,18 +261,6 @@ impl Scene {
                 exact_wall_drift,
                 lubrication_sweeps,
             } => {
-                if !(1..=MAX_SUBSTEPS).contains(&lubrication_sweeps) {
-                    return Err(c.bad(
-                        "integrator.lubrication_sweeps",
-                        format!("must lie in [1, {MAX_SUBSTEPS}], got {lubrication_sweeps}"),
-                    ));
-                }
-                if exact_wall_drift && lubrication_sweeps > 1 {
-                    return Err(c.bad(
-                        "integrator.exact_wall_drift",
-                        "goes with lubrication_sweeps = 1 only (its correction is that of one sweep over Δt)".into(),
-                    ));
-                }
                 if exact_wall_drift && order != SplittingOrder::Baoab {
                     return Err(c.bad(
                         "integrator.exact_wall_drift",
