@@ -174,6 +174,7 @@ if [ "$system" = equilibrium ]; then
     "shardlow-sub4|0.01 0.02 0.03 0.04 0.05"
     "shardlow-sub8|0.03 0.05"
     "shardlow-baoab|0.01 0.02 0.03 0.04 0.05"
+    "shardlow-baoab-lub4|0.03 0.05"
   )
   csv="$out/equilibrium.csv"
   echo "integrator,dt,status,reason,steps,wall_seconds,cpu_seconds_per_tau,kt_fluid,kt_fluid_err,kt_colloid,kt_colloid_err" > "$csv"

@@ -419,7 +419,11 @@ pub fn sections() -> Vec<Section> {
                      difference, mean ± standard error over the starts, relative to the reference. v_c: the plug \
                      velocity of `analyze channel` (paper-scale settings); band: the central-band velocity of the \
                      steady series. Species temperatures are peculiar (relative to the local flow), so they include the \
-                     flow's own shear heating, which is the same for every integrator."
+                     flow's own shear heating, which is the same for every integrator. The colloids' excess sits at the \
+                     walls (the region table): where the φ = 0.60 packing presses against a surface, chains of stiff \
+                     lubrication pairs reach the wall, which one pair-by-pair sweep resolves poorly, and BAOAB's drift \
+                     moves a colloid in the wall gap too far; `-lubN` sweeps the lubrication pairs N times over Δt/N, \
+                     `-ou` moves the colloid in the gap by the exact flow of its wall friction (docs/model.md)."
                 ),
                 format!(
                     "Cheapest Δt per integrator with the paired plug velocity within {:.0} % and both species' kT within \

@@ -685,7 +685,6 @@ impl Engine {
                         &self.inv_mass,
                         sweep,
                         noise,
-                        dt / sweeps as f64,
                         (k, sweeps, dt),
                         self.exact_wall_drift,
                     );

@@ -311,12 +311,12 @@ impl WallLubrication {
     }
 
     /// The friction step of the splitting integrator for the colloids at the wall: each colloid's normal
-    /// velocity relative to the wall at rest gets the exact update of [`plugflow_forces::friction`] over `dt`
+    /// velocity relative to the wall at rest gets the exact update of [`plugflow_forces::friction`] over Δt
     /// (μ = the colloid's mass, Gaussian noise keyed by its id and [`WALL_KEY`]), on the velocities `sweep` holds.
-    /// Records impulse / Δt as the force (for the stress and the virial) and returns its reaction on each wall.
-    /// `(part, parts, step_dt)`: this sweep over `dt` is part `part` of `parts` that make a step of `step_dt`
-    /// (the lubrication sweeps of the engine): the forces are impulse / `step_dt`, added to those of the earlier
-    /// parts, and the exact drift's correction comes with the last part.
+    /// Records impulse / `step_dt` as the force (for the stress and the virial) and returns its reaction on each
+    /// wall. `(part, parts, step_dt)`: this sweep over Δt = `step_dt`/`parts` is part `part` of those that make a step
+    /// of `step_dt` (the lubrication sweeps of the engine): the forces are impulse / `step_dt`, added to those of
+    /// the earlier parts, and the exact drift's correction comes with the last part.
     ///
     /// With `exact_drift` (the BAOAB order, whose two half drifts around this sweep move the colloid by
     /// ½Δt·(u₀ + u′) along the normal, u₀ the velocity they start from and u′ the swept one) it also records, for
@@ -332,10 +332,10 @@ impl WallLubrication {
         inv_mass: &[f64],
         sweep: &mut FrictionSweep,
         noise: PairNoise,
-        dt: f64,
         (part, parts, step_dt): (usize, usize, f64),
         exact_drift: bool,
     ) -> [[f64; 3]; 2] {
+        let dt = step_dt / parts as f64;
         let mut on_walls = [[0.0; 3]; 2];
         let mut last = std::mem::take(&mut self.last);
         let mut travelled = std::mem::take(&mut self.travelled);
