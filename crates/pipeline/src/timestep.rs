@@ -650,7 +650,7 @@ pub fn chart(id: &str) -> Result<Chart> {
         }
         "timestep-suspension-kt" => {
             let mut c = Chart::new(
-                "Suspension: species temperatures against Δt (paired with velocity Verlet at Δt = 0.0025)",
+                "Suspension: the colloids' temperature against Δt (paired with velocity Verlet at Δt = 0.0025)",
                 "Δt / τ",
                 "ΔkT / kT / %",
             );
@@ -659,12 +659,21 @@ pub fn chart(id: &str) -> Result<Chart> {
                 &t.suspension,
                 &[
                     ("colloids", "kt_colloid"),
-                    ("colloids, core", "kt_colloid_core"),
-                    ("fluid", "kt_fluid"),
+                    ("core (frames)", "kt_colloid_core"),
                 ],
             );
             bounds(&mut c, 100.0 * EQUILIBRIUM_BOUND, "the issue's ±1 %");
-            c.note = Some(PAIRED.into());
+            let solvent = t
+                .suspension
+                .iter()
+                .filter(|r| ok(r))
+                .filter_map(|r| num(r, "kt_fluid_diff"))
+                .fold(0.0, |m: f64, d| m.max(d.abs()));
+            c.note = Some(format!(
+                "Solid: all colloids (thermo); dashed: those ≥ 12 r_c from the walls (frames); bars ± 1 s.e.; \
+                 solvent within {:.2} %.",
+                100.0 * solvent
+            ));
             c.legend = Legend::UpperLeft;
             c
         }
