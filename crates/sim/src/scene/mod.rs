@@ -279,6 +279,12 @@ impl Scene {
                         format!("must lie in [1, {MAX_SUBSTEPS}], got {colloid_substeps}"),
                     ));
                 }
+                if !(1..=MAX_SUBSTEPS).contains(&lubrication_sweeps) {
+                    return Err(c.bad(
+                        "integrator.lubrication_sweeps",
+                        format!("must lie in [1, {MAX_SUBSTEPS}], got {lubrication_sweeps}"),
+                    ));
+                }
                 Integrator::Shardlow {
                     colloid_substeps: colloid_substeps as usize,
                     order,
