@@ -621,8 +621,9 @@ impl Engine {
 
     /// The friction half of the splitting integrator, after the velocity-Verlet step on the conservative forces:
     /// the exact update of every friction pair in a fixed order (the DPD list, the colloid–point list, the
-    /// colloid pairs, the colloids at the wall surface), each on the velocities its predecessors left. Serial,
-    /// so its result cannot depend on the thread count.
+    /// colloid pairs, the colloids at the wall surface; the last two `lubrication_sweeps` times over Δt/n,
+    /// alternating), each on the velocities its predecessors left, then the exact wall drift's position
+    /// corrections. Serial, so its result cannot depend on the thread count.
     fn friction_step(&mut self, dt: f64) {
         let Some(split) = &mut self.splitting else {
             return;
