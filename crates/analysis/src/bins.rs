@@ -330,14 +330,15 @@ impl Profile {
                     .alias(format!("n{sp}")),
             );
         }
+        // A sum over the particles of one species (0 for the others).
+        let of_species = |sp: usize, e: Expr| {
+            when(col("species").eq(lit(sp as i32)))
+                .then(e)
+                .otherwise(lit(0.0))
+                .sum()
+        };
         for sp in 0..layout.species {
-            aggs.push(
-                when(col("species").eq(lit(sp as i32)))
-                    .then(col("vx"))
-                    .otherwise(lit(0.0))
-                    .sum()
-                    .alias(format!("vx{sp}")),
-            );
+            aggs.push(of_species(sp, col("vx")).alias(format!("vx{sp}")));
         }
         aggs.push(col("m").sum().alias("M"));
         for (a, v) in ["vx", "vy", "vz"].iter().enumerate() {
@@ -375,12 +376,6 @@ impl Profile {
         }
         aggs.push(len().cast(DataType::Float64).alias("N"));
         // Per species Σ v_y, Σ v_z and Σ |v|², with Σ v_x above: the species' temperature in the bin.
-        let of_species = |sp: usize, e: Expr| {
-            when(col("species").eq(lit(sp as i32)))
-                .then(e)
-                .otherwise(lit(0.0))
-                .sum()
-        };
         for (q, v) in ["vy", "vz"].iter().enumerate() {
             for sp in 0..layout.species {
                 aggs.push(of_species(sp, col(*v)).alias(format!("{v}{sp}_{q}")));

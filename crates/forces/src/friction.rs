@@ -91,6 +91,35 @@ impl PairFriction {
     }
 }
 
+/// Which part of a step's friction update a sweep is: part `index` of `count` equal parts of a step of `step_dt`
+/// (the lubrication sweeps of the engine; `SweepPart::whole` for one sweep over the whole step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SweepPart {
+    pub index: usize,
+    pub count: usize,
+    pub step_dt: f64,
+}
+
+impl SweepPart {
+    /// The one part of a step of `dt`.
+    pub fn whole(dt: f64) -> Self {
+        Self {
+            index: 0,
+            count: 1,
+            step_dt: dt,
+        }
+    }
+
+    /// The part's own time step, `step_dt / count`.
+    pub fn dt(&self) -> f64 {
+        self.step_dt / self.count as f64
+    }
+
+    pub fn is_last(&self) -> bool {
+        self.index + 1 == self.count
+    }
+}
+
 /// One particle as the sweep reads and writes it, in one cache line: the pairs of a list reach their particles
 /// in an order close to but not quite sequential, and separate coordinate arrays cost six misses a pair.
 #[derive(Clone, Copy, Debug, Default)]
@@ -163,23 +192,22 @@ impl FrictionSweep {
         out: &mut SlotForces,
         on_frozen: &mut impl FnMut(usize, [f64; 3]),
     ) {
-        self.sweep_part(list, noise, dt, None, friction, out, on_frozen);
+        self.sweep_part(list, noise, SweepPart::whole(dt), friction, out, on_frozen);
     }
 
-    /// With `part = Some((k, step_dt))`, part k of several sweeps of `list` that together make a step of
-    /// `step_dt`: the update over `dt` as [`FrictionSweep::sweep`], but adding each slot's impulse / `step_dt` to
-    /// `out` (which part 0 zeroes), so that after the last part `out` holds the step's total impulse / Δt.
-    #[allow(clippy::too_many_arguments)]
+    /// Part `part.index` of `part.count` sweeps of `list` that together make a step of `part.step_dt`: the update
+    /// over `part.dt()` as [`FrictionSweep::sweep`], but adding each slot's impulse / `step_dt` to `out` (which
+    /// part 0 zeroes), so that after the last part `out` holds the step's total impulse / Δt.
     pub fn sweep_part(
         &mut self,
         list: &PairSlots,
         noise: Noise,
-        dt: f64,
-        part: Option<(usize, f64)>,
+        part: SweepPart,
         friction: impl Fn(usize, usize, f64) -> Option<PairFriction> + Sync,
         out: &mut SlotForces,
         on_frozen: &mut impl FnMut(usize, [f64; 3]),
     ) {
+        let dt = part.dt();
         let rows = list.slot_rows();
         let (_, nbrs) = list.raw_rows();
         let codes = list.shift_codes();
@@ -225,7 +253,7 @@ impl FrictionSweep {
                     });
                 }
             });
-        self.apply(slots, part.unwrap_or((0, dt)), out, on_frozen);
+        self.apply(slots, part, out, on_frozen);
     }
 
     /// The serial second pass over the active pairs of the first: the impulses / `step_dt` go into `out`, which
@@ -233,20 +261,20 @@ impl FrictionSweep {
     fn apply(
         &mut self,
         slots: usize,
-        (part, step_dt): (usize, f64),
+        part: SweepPart,
         out: &mut SlotForces,
         on_frozen: &mut impl FnMut(usize, [f64; 3]),
     ) {
         out.resize(slots);
         let (force, virial) = out.parts_mut();
         let [fx, fy, fz] = force;
-        if part == 0 {
+        if part.index == 0 {
             fx.fill(0.0);
             fy.fill(0.0);
             fz.fill(0.0);
             virial.fill(0.0);
         }
-        let inv_dt = 1.0 / step_dt;
+        let inv_dt = 1.0 / part.step_dt;
         let atoms = &mut self.atoms;
         for p in self.active.iter().flatten() {
             let (i, j, e) = (p.i as usize, p.j as usize, p.e);
@@ -260,7 +288,7 @@ impl FrictionSweep {
             }
             let f = [dp * e[0] * inv_dt, dp * e[1] * inv_dt, dp * e[2] * inv_dt];
             let k = p.slot as usize;
-            if part == 0 {
+            if part.index == 0 {
                 (fx[k], fy[k], fz[k], virial[k]) = (f[0], f[1], f[2], dp * inv_dt * p.r);
             } else {
                 fx[k] += f[0];

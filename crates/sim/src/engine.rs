@@ -1,6 +1,6 @@
 use plugflow_core::{NeighborList, Particles, SimBox};
 use plugflow_forces::contact::{ContactTable, compute_contacts};
-use plugflow_forces::friction::{FrictionSweep, Noise};
+use plugflow_forces::friction::{FrictionSweep, Noise, SweepPart};
 use plugflow_forces::{Gather, PairForces, PairNoise, PairTable, SlotForces};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
@@ -331,19 +331,8 @@ impl Engine {
                     ..
                 }
             ),
-            exact_wall_drift: matches!(
-                scene.integrator,
-                Integrator::Shardlow {
-                    exact_wall_drift: true,
-                    ..
-                }
-            ),
-            lubrication_sweeps: match scene.integrator {
-                Integrator::Shardlow {
-                    lubrication_sweeps, ..
-                } => lubrication_sweeps,
-                Integrator::GrootWarren { .. } => 1,
-            },
+            exact_wall_drift: scene.integrator.exact_wall_drift(),
+            lubrication_sweeps: scene.integrator.lubrication_sweeps(),
             sweep_stress: Vec::new(),
             stress_requested: true,
             sweep_stress_skipped: false,
@@ -670,25 +659,21 @@ impl Engine {
                         self.step,
                     )
                 };
-                let part = (sweeps > 1).then_some((k, dt));
+                let part = SweepPart {
+                    index: k,
+                    count: sweeps,
+                    step_dt: dt,
+                };
                 sweep.sweep_part(
                     ext.between(),
                     Noise::Gaussian(noise),
-                    dt / sweeps as f64,
                     part,
                     lubrication,
                     &mut split.contact,
                     &mut on_frozen,
                 );
                 if let Some(lub) = &mut self.wall_lubrication {
-                    let f = lub.sweep(
-                        p,
-                        &self.inv_mass,
-                        sweep,
-                        noise,
-                        (k, sweeps, dt),
-                        self.exact_wall_drift,
-                    );
+                    let f = lub.sweep(p, &self.inv_mass, sweep, noise, part, self.exact_wall_drift);
                     if k == 0 {
                         on_walls = f;
                     } else {

@@ -48,4 +48,25 @@ impl Integrator {
             } => *colloid_substeps,
         }
     }
+
+    /// The lubrication pairs' sweeps per step (1: one).
+    pub fn lubrication_sweeps(&self) -> usize {
+        match self {
+            Self::GrootWarren { .. } => 1,
+            Self::Shardlow {
+                lubrication_sweeps, ..
+            } => *lubrication_sweeps,
+        }
+    }
+
+    /// Whether the colloids in the wall gap move by the exact flow of their wall friction (BAOAB only).
+    pub fn exact_wall_drift(&self) -> bool {
+        matches!(
+            self,
+            Self::Shardlow {
+                exact_wall_drift: true,
+                ..
+            }
+        )
+    }
 }

@@ -13,7 +13,7 @@
 use plugflow_core::channel::Channel;
 use plugflow_core::{Particles, SimBox};
 use plugflow_forces::PairNoise;
-use plugflow_forces::friction::{FrictionSweep, PairFriction};
+use plugflow_forces::friction::{FrictionSweep, PairFriction, SweepPart};
 use plugflow_forces::pair::Lubrication;
 
 use crate::scene::{Scene, Walls};
@@ -314,9 +314,9 @@ impl WallLubrication {
     /// velocity relative to the wall at rest gets the exact update of [`plugflow_forces::friction`] over Δt
     /// (μ = the colloid's mass, Gaussian noise keyed by its id and [`WALL_KEY`]), on the velocities `sweep` holds.
     /// Records impulse / `step_dt` as the force (for the stress and the virial) and returns its reaction on each
-    /// wall. `(part, parts, step_dt)`: this sweep over Δt = `step_dt`/`parts` is part `part` of those that make a step
-    /// of `step_dt` (the lubrication sweeps of the engine): the forces are impulse / `step_dt`, added to those of
-    /// the earlier parts, and the exact drift's correction comes with the last part.
+    /// wall. `part`: which part of the step this sweep over Δt = `part.dt()` is (the lubrication sweeps of the
+    /// engine): the forces are impulse / `part.step_dt`, added to those of the earlier parts, and the exact
+    /// drift's correction comes with the last part.
     ///
     /// With `exact_drift` (the BAOAB order, whose two half drifts around this sweep move the colloid by
     /// ½Δt·(u₀ + u′) along the normal, u₀ the velocity they start from and u′ the swept one) it also records, for
@@ -332,14 +332,14 @@ impl WallLubrication {
         inv_mass: &[f64],
         sweep: &mut FrictionSweep,
         noise: PairNoise,
-        (part, parts, step_dt): (usize, usize, f64),
+        part: SweepPart,
         exact_drift: bool,
     ) -> [[f64; 3]; 2] {
-        let dt = step_dt / parts as f64;
+        let (dt, step_dt) = (part.dt(), part.step_dt);
         let mut on_walls = [[0.0; 3]; 2];
         let mut last = std::mem::take(&mut self.last);
         let mut travelled = std::mem::take(&mut self.travelled);
-        if part == 0 {
+        if part.index == 0 {
             last.clear();
             travelled.clear();
         }
@@ -361,12 +361,12 @@ impl WallLubrication {
                 // (with one part, `PairFriction::exact_drift`).
                 let g2 = noise.gaussian(p.id[i], WALL_KEY - 1);
                 let (d, u_new) = friction.ou_step(u, w, dt, g, g2);
-                if part == 0 {
+                if part.index == 0 {
                     travelled.push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], d));
                 } else {
                     travelled[k].1 += d;
                 }
-                if part + 1 == parts && friction.zeta * w * dt > 0.0 {
+                if part.is_last() && friction.zeta * w * dt > 0.0 {
                     let (u0, sum) = travelled[k];
                     let shift = sum - 0.5 * step_dt * (u0 + u_new);
                     shifts.push((i as u32, n.map(|na| shift * na)));
@@ -378,7 +378,7 @@ impl WallLubrication {
                 on_walls[side][a] -= fv[a];
             }
             sweep.set_velocity(i, v);
-            if part == 0 {
+            if part.index == 0 {
                 last.push((i as u32, fv, n.map(|na| na * distance)));
             } else {
                 // The positions, and with them the contacts and their order, are those of part 0.

@@ -273,17 +273,13 @@ impl Scene {
                         "colloid substeps go with order = \"s1\" only".into(),
                     ));
                 }
-                if !(1..=MAX_SUBSTEPS).contains(&colloid_substeps) {
-                    return Err(c.bad(
-                        "integrator.colloid_substeps",
-                        format!("must lie in [1, {MAX_SUBSTEPS}], got {colloid_substeps}"),
-                    ));
-                }
-                if !(1..=MAX_SUBSTEPS).contains(&lubrication_sweeps) {
-                    return Err(c.bad(
-                        "integrator.lubrication_sweeps",
-                        format!("must lie in [1, {MAX_SUBSTEPS}], got {lubrication_sweeps}"),
-                    ));
+                for (key, n) in [
+                    ("integrator.colloid_substeps", colloid_substeps),
+                    ("integrator.lubrication_sweeps", lubrication_sweeps),
+                ] {
+                    if !(1..=MAX_SUBSTEPS).contains(&n) {
+                        return Err(c.bad(key, format!("must lie in [1, {MAX_SUBSTEPS}], got {n}")));
+                    }
                 }
                 Integrator::Shardlow {
                     colloid_substeps: colloid_substeps as usize,
@@ -318,10 +314,7 @@ impl Scene {
                 "the scene declares no colloid–colloid double layer to substep".into(),
             ));
         }
-        if let Integrator::Shardlow {
-            lubrication_sweeps: 2..,
-            ..
-        } = integrator
+        if integrator.lubrication_sweeps() > 1
             && !contacts.has_lubrication()
             && wall_lubrication.iter().all(Option::is_none)
         {
