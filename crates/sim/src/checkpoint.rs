@@ -116,32 +116,51 @@ pub fn read(path: &Path) -> Result<(CheckpointHeader, EngineState), CheckpointEr
             })
         };
     }
+    // The checksum first: a damaged byte anywhere (the header included) is reported as corruption, and nothing the
+    // file says is trusted before it checks out. When it does not, the header (if it still parses) tells a file cut
+    // short from one whose bytes changed.
+    let whole = buf.len() >= 24 + 32 && {
+        let (body, digest) = buf.split_at(buf.len() - 32);
+        Sha256::digest(body).as_slice() == digest
+    };
     // Lengths come from the file: checked arithmetic, so that a corrupt length is an error and never a panic.
     let json_len = usize::try_from(u64::from_le_bytes(eight(&buf[16..24]))).unwrap_or(usize::MAX);
     let header_end = 24usize.saturating_add(json_len);
-    if buf.len().saturating_sub(32) < header_end {
-        return Err(truncated(header_end.saturating_add(32)));
+    let parsed = (buf.len().saturating_sub(32) >= header_end)
+        .then(|| serde_json::from_slice::<CheckpointHeader>(&buf[24..header_end]));
+    let expected = |header: &CheckpointHeader| {
+        let n = usize::try_from(header.particles).unwrap_or(usize::MAX);
+        let k = usize::try_from(header.species).unwrap_or(usize::MAX);
+        let need = n
+            .checked_mul(4 + 2 + 12 * 8)
+            .and_then(|b| b.checked_add(k.checked_mul(8)?))
+            .and_then(|b| b.checked_add(header_end + 48 + 32))
+            .unwrap_or(usize::MAX);
+        (n, k, need)
+    };
+    if !whole {
+        return Err(match parsed {
+            None => truncated(header_end.saturating_add(32)),
+            Some(Ok(header)) if expected(&header).2 > buf.len() => truncated(expected(&header).2),
+            _ => CheckpointError::Checksum {
+                path: path.to_path_buf(),
+            },
+        });
     }
-    let header: CheckpointHeader =
-        serde_json::from_slice(&buf[24..header_end]).map_err(|e| CheckpointError::Header {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-    let n = usize::try_from(header.particles).unwrap_or(usize::MAX);
-    let k = usize::try_from(header.species).unwrap_or(usize::MAX);
-    let need = n
-        .checked_mul(4 + 2 + 12 * 8)
-        .and_then(|b| b.checked_add(k.checked_mul(8)?))
-        .and_then(|b| b.checked_add(header_end + 48 + 32))
-        .unwrap_or(usize::MAX);
+    // Whole and checked: a header that does not parse or lengths that disagree come from a writer, not from damage.
+    let header = match parsed {
+        Some(Ok(header)) => header,
+        Some(Err(e)) => {
+            return Err(CheckpointError::Header {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            });
+        }
+        None => return Err(truncated(header_end.saturating_add(32))),
+    };
+    let (n, k, need) = expected(&header);
     if buf.len() != need {
         return Err(truncated(need));
-    }
-    let body = &buf[..need - 32];
-    if Sha256::digest(body).as_slice() != &buf[need - 32..] {
-        return Err(CheckpointError::Checksum {
-            path: path.to_path_buf(),
-        });
     }
     let mut c = Cursor {
         buf: &buf,
@@ -190,4 +209,63 @@ impl Cursor<'_> {
 
 fn eight(b: &[u8]) -> [u8; 8] {
     [b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> EngineState {
+        let n = 5;
+        let f = |s: f64| (0..n).map(|i| s + i as f64 * 0.25).collect::<Vec<_>>();
+        EngineState {
+            step: 1234,
+            particles: Particles {
+                id: (0..n as u32).collect(),
+                species: vec![0, 1, 0, 1, 0],
+                pos: [f(0.5), f(1.5), f(2.5)],
+                vel: [f(-1.0), f(0.1), f(0.2)],
+                force: [f(3.0), f(4.0), f(5.0)],
+            },
+            reference: [f(0.4), f(1.4), f(2.4)],
+            bounce_backs: vec![7, 9],
+            wall_impulse: [[1.0, 2.0, 3.0], [-1.0, -2.0, -3.0]],
+        }
+    }
+
+    /// A bit flipped anywhere, or a tail cut at any length, is refused as corrupt or truncated (the words the
+    /// soak test and a user act on), never as an unreadable header or a panic.
+    #[test]
+    fn every_flipped_bit_and_every_cut_is_named_corrupt_or_truncated() {
+        let dir = std::env::temp_dir().join(format!("plugflow-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        let path = dir.join("checkpoint.bin");
+        let extra = serde_json::json!({"recorder": {"frames": 3, "parts": [1, 2, 3]}});
+        write(&path, &state(), "abc123", extra.clone()).expect("write");
+        let good = std::fs::read(&path).expect("read");
+        let (header, back) = read(&path).expect("a whole checkpoint reads");
+        assert_eq!(header.extra, extra);
+        assert_eq!(back.particles.pos, state().particles.pos);
+        for k in 16..good.len() {
+            for bit in [0, 3, 7] {
+                let mut bad = good.clone();
+                bad[k] ^= 1 << bit;
+                std::fs::write(&path, &bad).expect("write");
+                let err = read(&path).expect_err("a flipped bit is found").to_string();
+                assert!(
+                    err.contains("corrupt") || err.contains("truncated"),
+                    "byte {k} bit {bit}: {err}"
+                );
+            }
+        }
+        for len in 0..good.len() {
+            std::fs::write(&path, &good[..len]).expect("write");
+            let err = read(&path).expect_err("a cut file is found").to_string();
+            assert!(
+                err.contains("truncated") || err.contains("corrupt"),
+                "cut at {len}: {err}"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
