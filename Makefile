@@ -34,8 +34,8 @@ test: $(PYENV)/bin/python ## formatting and clippy (warnings are errors), unit, 
 	bash tests/pipeline/slurm.sh
 	@cat target/test-reports/*.txt 2>/dev/null || true
 
-validate: ## the physics validation alone, with its numbers printed
-	$(CARGO) test --release --locked -p plugflow-validation -- --nocapture --test-threads 1
+validate: ## the physics validation alone, with its numbers printed (selected from the workspace, so that it reuses the build of `make test`: `-p` alone would unify features differently and rebuild every dependency)
+	$(CARGO) test --release --locked --workspace --test validation -- --nocapture --test-threads 1
 
 # The main job: a pipeline (docs/pipelines.md). `plugflow pipeline plan` expands pipelines/$(PIPELINE).toml into
 # one scene per run and a fragment of make rules ($(PIPELINE_DATA)/pipeline.mk: run ← scene + binary, analysis
@@ -114,11 +114,13 @@ reports/walls/walls-%.png: $(SCENES)/channel-%.toml $(BIN)
 	$(BIN) draw-walls $< --out $(basename $@)
 walls: $(WALLS:%=reports/walls/walls-%.png) ## draw a slice through each wall topology (reports/walls/)
 
-bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMPS), recording and colloid cost; analysis speed
+bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMPS), recording and colloid cost; analysis speed; scaling 5 000-500 000 particles; distance to the machine's bandwidth and arithmetic ceilings
 	pipelines/bench/fluid-vs-lammps.sh
 	pipelines/bench/recording.sh
 	pipelines/bench/suspension.sh
 	pipelines/bench/analysis.sh
+	pipelines/bench/scaling.sh
+	pipelines/bench/ceiling.sh
 
 # The small recorded run the analysis tests read (docs/analysis.md). Shipped in the repository, so it is rebuilt
 # only on request, never as a side effect of a new binary.

@@ -294,22 +294,32 @@ fn the_wall_repulsion_sets_the_near_wall_layering() {
 
 #[test]
 fn rough_walls_carry_less_flux_than_planar_ones() {
-    // 10 × 16 × 8 so that every topology fits two wavelengths of 5 and the ridges (A = 2.5) leave a gap of 9.
-    // F_D = 0.01; the planar channel (h = 14) needs 5τ ≈ 35 000 steps to reach its steady state.
-    let sets = [
-        "box.lengths=[10, 16, 8]",
+    // 10 × 16 × 4 so that every topology fits two wavelengths of 5 and the ridges (A = 2.5) leave a gap of 9; 4
+    // r_c deep (the flow does not vary along z, only the noise does). F_D = 0.02, the planar validation channel's
+    // wall shear rate (≈ 0.5). The planar channel (h = 14) relaxes with τ_c = n·h²/(π²·η) ≈ 69 time units and
+    // gets 5τ_c (35 000 steps) to reach its steady state; the rough ones, whose flowing gap is 9 (τ_c ≈ 29), 20 000
+    // steps (7τ_c). Each is then sampled for 10 000 steps.
+    let common = [
+        "box.lengths=[10, 16, 4]",
         "walls.height=14",
-        "body_force.force=[0.01, 0, 0]",
-        "run.steps=55000",
-        "output.equilibration_fraction=0.6364",
+        "body_force.force=[0.02, 0, 0]",
     ];
+    let (n, eta, height) = (3.0, 0.86, 14.0);
+    let relaxation = n * height * height / (std::f64::consts::PI.powi(2) * eta);
     let mut fluxes = Vec::new();
-    for name in [
-        "channel-fluid.toml",
-        "channel-sinusoid.toml",
-        "channel-sawtooth.toml",
-        "channel-square.toml",
+    for (name, steps, warm) in [
+        ("channel-fluid.toml", 45_000, "0.7778"),
+        ("channel-sinusoid.toml", 30_000, "0.6667"),
+        ("channel-sawtooth.toml", 30_000, "0.6667"),
+        ("channel-square.toml", 30_000, "0.6667"),
     ] {
+        let steps = format!("run.steps={steps}");
+        let warm = format!("output.equilibration_fraction={warm}");
+        let sets: Vec<&str> = common
+            .iter()
+            .copied()
+            .chain([steps.as_str(), warm.as_str()])
+            .collect();
         let s = scene(name, &sets);
         let lx = s.simbox.lengths()[0];
         let mut blocks = [(0.0, 0u64); BLOCKS];
@@ -325,9 +335,15 @@ fn rough_walls_carry_less_flux_than_planar_ones() {
             }
         });
         let per: Vec<f64> = blocks.iter().map(|(q, n)| q / *n as f64).collect();
-        let (q, err) = mean_and_stderr(&per);
+        let (q, block_err) = mean_and_stderr(&per);
+        // Blocks of 20 time units are shorter than the relaxation time, so their spread underrates the error of
+        // the mean. The thermal bound does not: Σv_x fluctuates by √(N·kT/m) and decorrelates within τ_c (the
+        // planar one, the longest), so over a window T the flux's error is at most √(N·kT/m · 2τ_c/T) / L_x.
+        let particles = run.summary.species[0].particles;
+        let window = (s.steps as f64 * (1.0 - s.output.equilibration_fraction)) * s.dt;
+        let thermal = (particles as f64 * s.kt * 2.0 * relaxation / window).sqrt() / lx;
         let topology = s.walls.as_ref().expect("walls").channel.topology.name();
-        fluxes.push((topology, q, err, run.summary.species[0].particles));
+        fluxes.push((topology, q, block_err.max(thermal), particles));
     }
     let (_, planar, planar_err, _) = fluxes[0];
     let mut table = String::from(
@@ -345,9 +361,10 @@ fn rough_walls_carry_less_flux_than_planar_ones() {
     write_report(
         "rough-flux.md",
         &format!(
-            "# Flux through rough and planar channels\n\nPure fluid, 10 × 16 × 8 box, troughs at y = 1 and \
-             y = 15, ridges A = 2.5 every λ = 5, F_D = 0.01, Δt = 0.01, the last 20 000 of 55 000 steps; \
-             errors from {BLOCKS} blocks. Written by `tests/validation/channel.rs`.\n\n{table}"
+            "# Flux through rough and planar channels\n\nPure fluid, 10 × 16 × 4 box, troughs at y = 1 and \
+             y = 15, ridges A = 2.5 every λ = 5, F_D = 0.02, Δt = 0.01; planar 35 000 steps to its steady state, \
+             rough 20 000, then 10 000 sampled; errors: the larger of {BLOCKS} blocks' and the thermal bound \
+             √(N·kT·2τ_c/T)/L_x (τ_c = {relaxation:.0} time units). Written by `tests/validation/channel.rs`.\n\n{table}"
         ),
     );
     for &(t, q, err, _) in &fluxes[1..] {

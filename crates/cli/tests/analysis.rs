@@ -3,13 +3,15 @@
 //! Quantity: τ_xy(y) of the re-binned frames against the integral of the body force density across the channel,
 //! rms residual over the bins beyond the walls' reach relative to the rms of the prediction. Reference: the
 //! exact steady-state momentum balance dτ_xy/dy = −F·n(y). Tolerance: 2 % (the issue's). Why it can pass: the
-//! statistical error of the bin stresses, 2 000 frames 40 steps apart over 800 τ, is 1.3 % of the signal by block
-//! averages (the bin's τ_xy scatters by 0.48 kT/r_c³ per frame and frames are uncorrelated, so the frame count
-//! sets it), and the residual of a balance that holds is that noise: measured 1.29 % here. A run of half the
-//! length with frames every 20 steps gave 1.90 % at a block noise of 1.07 %: over 400 τ the blocks of 40 τ
-//! underrate the slow hydrodynamic fluctuations (the channel's slowest shear mode lives 35 τ), hence 800 τ. Setting: the validation channel
-//! (10 × 12 × 12, walls at y = 1 and 11) driven hard (F_D = 0.12, centre velocity 2.6) for signal, after 200 τ,
-//! six viscous times H²/(π²ν), to reach the steady state.
+//! residual of a balance that holds is the statistical error of the bin stresses, and that error is set by the
+//! frame count against the signal: the bin's τ_xy scatters by ≈ 0.5 kT/r_c³ per frame whatever the drive, while
+//! the signal grows with F_D. At F_D = 0.12, 2 000 frames 40 steps apart over 800 τ gave a block noise of 1.3 % and
+//! a residual of 1.29 %, and half that run (400 τ) a residual of 1.90 % at a block noise of 1.07 % (blocks of 40 τ
+//! underrate the slow hydrodynamic fluctuations; the channel's slowest shear mode lives 35 τ). Driving twice as
+//! hard halves the relative noise for the same frames, so this test runs F_D = 0.24 (centre velocity 5.2) for
+//! 400 τ, 2 000 frames 20 steps apart: residual 0.44 % at a block noise of 0.67 %, at 60 % of the steps. Setting:
+//! the validation channel (10 × 12 × 12, walls at y = 1 and 11), after 200 τ, six viscous times H²/(π²ν), to reach
+//! the steady state (the balance is exact in any steady state, the shear heating of the harder drive included).
 
 mod common;
 use common::plugflow_ok;
@@ -25,7 +27,7 @@ fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../pipelines/scenes/channel-validation.toml"
     );
-    let force = "body_force.force=[0.12, 0.0, 0.0]";
+    let force = "body_force.force=[0.24, 0.0, 0.0]";
     let (warm, run, analysis) = (root.join("warm"), root.join("run"), root.join("analysis"));
     let s = |p: &Path| p.to_str().unwrap().to_string();
     plugflow_ok(&[
@@ -51,12 +53,12 @@ fn the_recorded_stress_of_a_channel_balances_the_body_force_within_2_percent() {
         "--initial",
         &s(&warm.join("checkpoint.bin")),
         "--steps",
-        "80000",
+        "40000",
         "--quiet",
         "--set",
         force,
         "--set",
-        "output.frame_interval=40",
+        "output.frame_interval=20",
         "--set",
         "output.checkpoint_interval=1000000000",
         "--set",
