@@ -91,7 +91,7 @@ impl PairForces {
         params: impl Fn(u32) -> PairEntry + Sync,
     ) {
         self.out.resize(list.pairs());
-        let (_, nbrs) = list.raw_rows();
+        let (starts, nbrs) = list.raw_rows();
         let rows = list.slot_rows();
         let codes = list.shift_codes();
         self.packed.resize(p.len(), Packed::default());
@@ -119,14 +119,14 @@ impl PairForces {
             .for_each(|(c, (((fx, fy), fz), w))| {
                 let range = c * SLOT_CHUNK..c * SLOT_CHUNK + fx.len();
                 SCRATCH.with_borrow_mut(|g| {
-                    g.gather(
-                        typed,
-                        list,
-                        packed,
-                        &rows[range.clone()],
-                        &nbrs[range.clone()],
-                        &codes[range],
-                    );
+                    let slots = ChunkSlots {
+                        starts,
+                        base: range.start,
+                        rows: &rows[range.clone()],
+                        nbrs: &nbrs[range.clone()],
+                        codes: &codes[range],
+                    };
+                    g.gather(typed, list.shift_table(), packed, &slots);
                     evaluate(g, noise, inv_sqrt_dt, &params, fx, fy, fz, w);
                 });
             });
@@ -263,54 +263,113 @@ struct Geometry {
 }
 
 impl Geometry {
-    /// First pass: the indirect loads.
-    #[allow(clippy::too_many_arguments)]
+    /// First pass: the indirect loads, for one chunk of slots.
     fn gather(
         &mut self,
         typed: Option<&PairTable>,
-        list: &PairSlots,
+        shifts: &[[f64; 3]; 27],
         packed: &[Packed],
-        rows: &[u32],
-        nbrs: &[u32],
-        codes: &[u8],
+        slots: &ChunkSlots,
     ) {
-        let m = rows.len();
+        let m = slots.rows.len();
         for v in [&mut self.dx, &mut self.dy, &mut self.dz, &mut self.dot] {
             v.resize(m, 0.0);
         }
         self.counter.resize(m, 0);
         self.pair_type.resize(m, 0);
-        let shifts = list.shift_table();
-        let n = packed.len();
-        let (nbrs, codes) = (&nbrs[..m], &codes[..m]);
-        let (dxs, dys, dzs) = (&mut self.dx[..m], &mut self.dy[..m], &mut self.dz[..m]);
-        let dots = &mut self.dot[..m];
-        let (counters, types) = (&mut self.counter[..m], &mut self.pair_type[..m]);
-        for k in 0..m {
-            let (i, j) = (rows[k] as usize, nbrs[k] as usize);
-            assert!(i < n && j < n);
-            // SAFETY: i, j < n = packed.len() (asserted above); the neighbour list builds codes below 27, the
-            // length of the shift table. Without the per-load checks this memory-bound pass takes about half the
+        let out = Out {
+            dx: &mut self.dx[..m],
+            dy: &mut self.dy[..m],
+            dz: &mut self.dz[..m],
+            dot: &mut self.dot[..m],
+            counter: &mut self.counter[..m],
+            pair_type: &mut self.pair_type[..m],
+        };
+        // The two calls let the compiler drop the pair-type branch from the loop of a one-species scene.
+        match typed {
+            Some(table) => rows_of_chunk(Some(table), packed, shifts, slots, out),
+            None => rows_of_chunk(None, packed, shifts, slots, out),
+        }
+    }
+}
+
+/// The slots `base..base + rows.len()` of a list: their rows, neighbours and image codes, and the list's row
+/// offsets (where each row ends).
+#[derive(Clone, Copy)]
+struct ChunkSlots<'a> {
+    starts: &'a [u32],
+    base: usize,
+    rows: &'a [u32],
+    nbrs: &'a [u32],
+    codes: &'a [u8],
+}
+
+/// The geometry arrays of a chunk, for [`rows_of_chunk`] to fill.
+struct Out<'a> {
+    dx: &'a mut [f64],
+    dy: &'a mut [f64],
+    dz: &'a mut [f64],
+    dot: &'a mut [f64],
+    counter: &'a mut [u64],
+    pair_type: &'a mut [u32],
+}
+
+/// The geometry of a chunk's slots, row by row: the slots of a row are consecutive, so particle i's record is
+/// loaded once per row (a chunk starts and ends inside rows, hence the clamps). The arithmetic is the per-slot one,
+/// in the same order, so the bits do not depend on the walk.
+#[inline(always)]
+fn rows_of_chunk(
+    typed: Option<&PairTable>,
+    packed: &[Packed],
+    shifts: &[[f64; 3]; 27],
+    slots: &ChunkSlots,
+    out: Out,
+) {
+    let ChunkSlots {
+        starts,
+        base,
+        rows,
+        nbrs,
+        codes,
+    } = *slots;
+    let (m, n) = (rows.len(), packed.len());
+    let mut k = 0;
+    while k < m {
+        let i = rows[k] as usize;
+        let end = (starts[i + 1] as usize)
+            .saturating_sub(base)
+            .clamp(k + 1, m);
+        let a = &packed[i];
+        let (ax, av, aid, aspecies) = (a.x, a.v, a.id, a.species);
+        let row = nbrs[k..end]
+            .iter()
+            .zip(&codes[k..end])
+            .zip(out.dx[k..end].iter_mut())
+            .zip(out.dy[k..end].iter_mut())
+            .zip(out.dz[k..end].iter_mut())
+            .zip(out.dot[k..end].iter_mut())
+            .zip(out.counter[k..end].iter_mut())
+            .zip(out.pair_type[k..end].iter_mut());
+        for (((((((&j, &code), dx_k), dy_k), dz_k), dot_k), counter_k), type_k) in row {
+            let j = j as usize;
+            assert!(j < n);
+            // SAFETY: j < n = packed.len() (asserted above); the neighbour list builds codes below 27, the length
+            // of the shift table. Without the per-load checks this memory-bound pass takes about half the
             // instructions.
-            let (a, b, s) = unsafe {
-                (
-                    packed.get_unchecked(i),
-                    packed.get_unchecked(j),
-                    shifts.get_unchecked(codes[k] as usize),
-                )
-            };
-            let dx = a.x[0] - b.x[0] + s[0];
-            let dy = a.x[1] - b.x[1] + s[1];
-            let dz = a.x[2] - b.x[2] + s[2];
-            dxs[k] = dx;
-            dys[k] = dy;
-            dzs[k] = dz;
-            dots[k] = dx * (a.v[0] - b.v[0]) + dy * (a.v[1] - b.v[1]) + dz * (a.v[2] - b.v[2]);
-            counters[k] = PairNoise::counter(a.id, b.id);
+            let (b, s) = unsafe { (packed.get_unchecked(j), shifts.get_unchecked(code as usize)) };
+            let dx = ax[0] - b.x[0] + s[0];
+            let dy = ax[1] - b.x[1] + s[1];
+            let dz = ax[2] - b.x[2] + s[2];
+            *dx_k = dx;
+            *dy_k = dy;
+            *dz_k = dz;
+            *dot_k = dx * (av[0] - b.v[0]) + dy * (av[1] - b.v[1]) + dz * (av[2] - b.v[2]);
+            *counter_k = PairNoise::counter(aid, b.id);
             if let Some(table) = typed {
-                types[k] = table.pair_type(a.species, b.species);
+                *type_k = table.pair_type(aspecies, b.species);
             }
         }
+        k = end;
     }
 }
 
