@@ -205,8 +205,8 @@ impl NeighborList {
                         counts.push(0);
                         continue;
                     }
-                    // A local, so that the candidate loop below is unswitched on it: mobile rows of a scene
-                    // without colloids (all rows of a fluid, most of a walled channel) run without the mask.
+                    // Mobile rows of a scene without colloids (all rows of a fluid, most of a walled channel) need
+                    // no mask and take the vectorised compaction.
                     let masked = any_extended || roles[i] & FROZEN != 0;
                     // Branch-free compaction: every candidate is written, and the cursor advances only for those
                     // within reach. About a quarter are, so a branch here would be mispredicted constantly.
@@ -215,8 +215,9 @@ impl NeighborList {
                         .iter()
                         .map(|r| grid.run_members(r).len())
                         .sum::<usize>();
-                    nbrs.resize(before + candidates, 0);
-                    codes.resize(before + candidates, 0);
+                    // Room for every candidate, plus the 3 slots a block of four may write past the last kept.
+                    nbrs.resize(before + candidates + 3, 0);
+                    codes.resize(before + candidates + 3, 0);
                     let (out, out_codes) = (&mut nbrs[before..], &mut codes[before..]);
                     let mut found = 0;
                     for (k, run) in runs.iter().enumerate() {
@@ -230,6 +231,19 @@ impl NeighborList {
                         let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
                         let first = range.start;
                         let (xr, yr, zr) = (&x[range.clone()], &y[range.clone()], &z[range]);
+                        if !masked {
+                            found = compact_within_reach(
+                                [xs, ys, zs],
+                                [xr, yr, zr],
+                                reach2,
+                                first as u32,
+                                code,
+                                out,
+                                out_codes,
+                                found,
+                            );
+                            continue;
+                        }
                         for (t, ((xj, yj), zj)) in xr.iter().zip(yr).zip(zr).enumerate() {
                             let (dx, dy, dz) = (xs - xj, ys - yj, zs - zj);
                             // SAFETY: `found` counts accepted candidates among those visited, so it stays below
@@ -239,12 +253,7 @@ impl NeighborList {
                                 *out_codes.get_unchecked_mut(found) = code;
                             }
                             let near = dx * dx + dy * dy + dz * dz < reach2;
-                            // A loop-invariant test: the compiler keeps a mask-free loop for unmasked rows.
-                            found += if masked {
-                                near & (roles[first + t] & excluded == 0)
-                            } else {
-                                near
-                            } as usize;
+                            found += (near & (roles[first + t] & excluded == 0)) as usize;
                         }
                     }
                     nbrs.truncate(before + found);
@@ -303,6 +312,100 @@ impl NeighborList {
         self.builds += 1;
     }
 }
+
+/// Appends to `out` (from `found` on) the index `first + t` of every candidate t of a run whose squared distance
+/// from `at` (the row's particle under the run's image) is below `reach2`, with the run's image code, in increasing
+/// t; returns the new `found`. Every candidate is written and the cursor advances only for those kept (about a
+/// quarter, so a branch would be mispredicted constantly). `out` and `codes` must hold `found` + the run's length
+/// + 3 entries: a block of four writes four.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn compact_within_reach(
+    at: [f64; 3],
+    run: [&[f64]; 3],
+    reach2: f64,
+    first: u32,
+    code: u8,
+    out: &mut [u32],
+    codes: &mut [u8],
+    mut found: usize,
+) -> usize {
+    let [xr, yr, zr] = run;
+    let len = xr.len();
+    assert!(
+        yr.len() == len
+            && zr.len() == len
+            && out.len() >= found + len + 3
+            && codes.len() == out.len()
+    );
+    #[cfg_attr(
+        not(all(target_arch = "x86_64", target_feature = "avx2")),
+        allow(unused_mut)
+    )]
+    let mut t = 0;
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        // SAFETY: the build enables AVX2 (this block is compiled only then); the loads read t..t + 4 < len of
+        // each coordinate slice, the stores write found..found + 4 < found + len + 3 <= out.len() (asserted).
+        unsafe {
+            use std::arch::x86_64::*;
+            let (ax, ay, az) = (
+                _mm256_set1_pd(at[0]),
+                _mm256_set1_pd(at[1]),
+                _mm256_set1_pd(at[2]),
+            );
+            let r2 = _mm256_set1_pd(reach2);
+            let code4 = u32::from_ne_bytes([code; 4]);
+            while t + 4 <= len {
+                let dx = _mm256_sub_pd(ax, _mm256_loadu_pd(xr.as_ptr().add(t)));
+                let dy = _mm256_sub_pd(ay, _mm256_loadu_pd(yr.as_ptr().add(t)));
+                let dz = _mm256_sub_pd(az, _mm256_loadu_pd(zr.as_ptr().add(t)));
+                // (dx·dx + dy·dy) + dz·dz, the scalar expression's order, without fusing: the same bits.
+                let d2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                    _mm256_mul_pd(dz, dz),
+                );
+                let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, r2)) as usize;
+                let (offsets, kept) = COMPACT[mask];
+                let base = _mm_set1_epi32((first + t as u32) as i32);
+                let idx = _mm_add_epi32(
+                    base,
+                    _mm_cvtepu8_epi32(_mm_cvtsi32_si128(i32::from_ne_bytes(offsets))),
+                );
+                _mm_storeu_si128(out.as_mut_ptr().add(found) as *mut __m128i, idx);
+                std::ptr::write_unaligned(codes.as_mut_ptr().add(found) as *mut u32, code4);
+                found += kept as usize;
+                t += 4;
+            }
+        }
+    }
+    for t in t..len {
+        let (dx, dy, dz) = (at[0] - xr[t], at[1] - yr[t], at[2] - zr[t]);
+        out[found] = first + t as u32;
+        codes[found] = code;
+        found += (dx * dx + dy * dy + dz * dz < reach2) as usize;
+    }
+    found
+}
+
+/// For each pattern of four candidates kept (bit q: candidate q), the positions of the kept ones in increasing
+/// order (padded with 0) and how many there are.
+const COMPACT: [([u8; 4], u8); 16] = {
+    let mut table = [([0u8; 4], 0u8); 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let mut q = 0;
+        while q < 4 {
+            if mask & (1 << q) != 0 {
+                table[mask].0[table[mask].1 as usize] = q as u8;
+                table[mask].1 += 1;
+            }
+            q += 1;
+        }
+        mask += 1;
+    }
+    table
+};
 
 impl PairSlots {
     /// No pairs yet, with the image shifts of `simbox`.
@@ -423,4 +526,47 @@ fn shift_table(simbox: &SimBox) -> [[f64; 3]; 27] {
         let s = [code / 9, (code / 3) % 3, code % 3];
         [0, 1, 2].map(|a| (s[a] as f64 - 1.0) * l[a])
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The block compaction keeps exactly the candidates a one-at-a-time loop keeps, in the same order, for runs of
+    /// every length from 0 to 13 (whole blocks of four and every tail), distances straddling the reach included.
+    #[test]
+    fn the_block_compaction_keeps_what_the_scalar_loop_keeps_in_order() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let reach2 = 1.3f64 * 1.3;
+        for len in 0..14usize {
+            for _ in 0..200 {
+                let run: [Vec<f64>; 3] = std::array::from_fn(|_| {
+                    (0..len).map(|_| rng.random_range(-1.5..1.5)).collect()
+                });
+                let at = [0.1, -0.2, 0.05];
+                let first = rng.random_range(0..1000u32);
+                let (mut out, mut codes) = (vec![0u32; 2 + len + 3], vec![0u8; 2 + len + 3]);
+                let found = compact_within_reach(
+                    at,
+                    [&run[0], &run[1], &run[2]],
+                    reach2,
+                    first,
+                    7,
+                    &mut out,
+                    &mut codes,
+                    2,
+                );
+                let want: Vec<u32> = (0..len)
+                    .filter(|&t| {
+                        let d = [0, 1, 2].map(|a| at[a] - run[a][t]);
+                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach2
+                    })
+                    .map(|t| first + t as u32)
+                    .collect();
+                assert_eq!(&out[2..found], &want[..], "run of {len}");
+                assert!(codes[2..found].iter().all(|&c| c == 7));
+            }
+        }
+    }
 }

@@ -37,7 +37,9 @@ pub enum CheckpointError {
         path: PathBuf,
         error: std::io::Error,
     },
-    #[error("{path}: not a plugflow checkpoint (wrong magic bytes)")]
+    #[error(
+        "{path}: not a plugflow checkpoint (wrong magic bytes: a corrupt checkpoint, or another file)"
+    )]
     Magic { path: PathBuf },
     #[error("{path}: the checkpoint is truncated ({have} bytes, {need} expected)")]
     Truncated {
@@ -233,8 +235,8 @@ mod tests {
         }
     }
 
-    /// A bit flipped anywhere, or a tail cut at any length, is refused as corrupt or truncated (the words the
-    /// soak test and a user act on), never as an unreadable header or a panic.
+    /// A bit flipped anywhere (the magic bytes included), or a tail cut at any length, is refused as corrupt or
+    /// truncated (the words the soak test and a user act on), never as an unreadable header or a panic.
     #[test]
     fn every_flipped_bit_and_every_cut_is_named_corrupt_or_truncated() {
         let dir = std::env::temp_dir().join(format!("plugflow-ckpt-{}", std::process::id()));
@@ -246,7 +248,7 @@ mod tests {
         let (header, back) = read(&path).expect("a whole checkpoint reads");
         assert_eq!(header.extra, extra);
         assert_eq!(back.particles.pos, state().particles.pos);
-        for k in 16..good.len() {
+        for k in 0..good.len() {
             for bit in [0, 3, 7] {
                 let mut bad = good.clone();
                 bad[k] ^= 1 << bit;
