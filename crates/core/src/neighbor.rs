@@ -205,8 +205,6 @@ impl NeighborList {
                         counts.push(0);
                         continue;
                     }
-                    // Mobile rows of a scene without colloids (all rows of a fluid, most of a walled channel) need
-                    // no mask and take the vectorised compaction.
                     let masked = any_extended || roles[i] & FROZEN != 0;
                     // Branch-free compaction: every candidate is written, and the cursor advances only for those
                     // within reach. About a quarter are, so a branch here would be mispredicted constantly.
@@ -231,30 +229,21 @@ impl NeighborList {
                         let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
                         let first = range.start;
                         let (xr, yr, zr) = (&x[range.clone()], &y[range.clone()], &z[range]);
-                        if !masked {
-                            found = compact_within_reach(
-                                [xs, ys, zs],
-                                [xr, yr, zr],
+                        // Mobile rows of a scene without colloids (all rows of a fluid, most of a walled channel)
+                        // need no mask.
+                        let mask = masked.then(|| (&roles[first..first + xr.len()], excluded));
+                        found = compact_within_reach(
+                            [xs, ys, zs],
+                            [xr, yr, zr],
+                            mask,
+                            Reach {
                                 reach2,
-                                first as u32,
+                                first: first as u32,
                                 code,
-                                out,
-                                out_codes,
-                                found,
-                            );
-                            continue;
-                        }
-                        for (t, ((xj, yj), zj)) in xr.iter().zip(yr).zip(zr).enumerate() {
-                            let (dx, dy, dz) = (xs - xj, ys - yj, zs - zj);
-                            // SAFETY: `found` counts accepted candidates among those visited, so it stays below
-                            // `candidates`, the length of both output slices.
-                            unsafe {
-                                *out.get_unchecked_mut(found) = (first + t) as u32;
-                                *out_codes.get_unchecked_mut(found) = code;
-                            }
-                            let near = dx * dx + dy * dy + dz * dz < reach2;
-                            found += (near & (roles[first + t] & excluded == 0)) as usize;
-                        }
+                            },
+                            (out, out_codes),
+                            found,
+                        );
                     }
                     nbrs.truncate(before + found);
                     codes.truncate(before + found);
@@ -313,24 +302,37 @@ impl NeighborList {
     }
 }
 
-/// Appends to `out` (from `found` on) the index `first + t` of every candidate t of a run whose squared distance
-/// from `at` (the row's particle under the run's image) is below `reach2`, with the run's image code, in increasing
-/// t; returns the new `found`. Every candidate is written and the cursor advances only for those kept (about a
-/// quarter, so a branch would be mispredicted constantly). `out` and `codes` must hold `found` + the run's length
-/// + 3 entries: a block of four writes four.
-#[allow(clippy::too_many_arguments)]
+/// What a run's candidates are tested against and written with: the squared reach, the sorted index of the run's
+/// first particle, the run's image code.
+#[derive(Clone, Copy)]
+struct Reach {
+    reach2: f64,
+    first: u32,
+    code: u8,
+}
+
+/// Appends to `out.0` (from `found` on) the index `first + t` of every candidate t of a run whose squared distance
+/// from `at` (the row's particle under the run's image) is below `reach2` and, with a `mask` (the run's roles and
+/// the excluded role bits), whose role has none of the excluded bits; with the run's image code in `out.1`, in
+/// increasing t. Returns the new `found`. Every candidate is written and the cursor advances only for those kept
+/// (about a quarter, so a branch would be mispredicted constantly). Both outputs must hold `found` + the run's
+/// length + 3 entries: a block of four writes four.
 #[inline]
 fn compact_within_reach(
     at: [f64; 3],
     run: [&[f64]; 3],
-    reach2: f64,
-    first: u32,
-    code: u8,
-    out: &mut [u32],
-    codes: &mut [u8],
+    mask: Option<(&[u8], u8)>,
+    reach: Reach,
+    out: (&mut [u32], &mut [u8]),
     mut found: usize,
 ) -> usize {
     let [xr, yr, zr] = run;
+    let Reach {
+        reach2,
+        first,
+        code,
+    } = reach;
+    let (out, codes) = out;
     let len = xr.len();
     assert!(
         yr.len() == len
@@ -338,6 +340,7 @@ fn compact_within_reach(
             && out.len() >= found + len + 3
             && codes.len() == out.len()
     );
+    assert!(mask.is_none_or(|(roles, _)| roles.len() == len));
     #[cfg_attr(
         not(all(target_arch = "x86_64", target_feature = "avx2")),
         allow(unused_mut)
@@ -345,8 +348,9 @@ fn compact_within_reach(
     let mut t = 0;
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     {
-        // SAFETY: the build enables AVX2 (this block is compiled only then); the loads read t..t + 4 < len of
-        // each coordinate slice, the stores write found..found + 4 < found + len + 3 <= out.len() (asserted).
+        // SAFETY: the build enables AVX2 (this block is compiled only then); the loads read t..t + 4 <= len of
+        // each coordinate slice and of the roles, the stores write found..found + 4 < found + len + 3 <= out.len()
+        // (asserted).
         unsafe {
             use std::arch::x86_64::*;
             let (ax, ay, az) = (
@@ -356,6 +360,11 @@ fn compact_within_reach(
             );
             let r2 = _mm256_set1_pd(reach2);
             let code4 = u32::from_ne_bytes([code; 4]);
+            let (roles, excluded) = match mask {
+                Some((roles, excluded)) => (roles.as_ptr(), excluded),
+                None => (std::ptr::null(), 0),
+            };
+            let excluded4 = _mm_set1_epi8(excluded as i8);
             while t + 4 <= len {
                 let dx = _mm256_sub_pd(ax, _mm256_loadu_pd(xr.as_ptr().add(t)));
                 let dy = _mm256_sub_pd(ay, _mm256_loadu_pd(yr.as_ptr().add(t)));
@@ -365,8 +374,16 @@ fn compact_within_reach(
                     _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
                     _mm256_mul_pd(dz, dz),
                 );
-                let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, r2)) as usize;
-                let (offsets, kept) = COMPACT[mask];
+                let mut keep = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, r2)) as usize;
+                if !roles.is_null() {
+                    // The four roles as bytes: a lane is allowed when it has none of the excluded bits.
+                    let four = std::ptr::read_unaligned(roles.add(t) as *const i32);
+                    let hit = _mm_and_si128(_mm_cvtsi32_si128(four), excluded4);
+                    let allowed =
+                        _mm_movemask_epi8(_mm_cmpeq_epi8(hit, _mm_setzero_si128())) as usize;
+                    keep &= allowed & 0xf;
+                }
+                let (offsets, kept) = COMPACT[keep];
                 let base = _mm_set1_epi32((first + t as u32) as i32);
                 let idx = _mm_add_epi32(
                     base,
@@ -383,7 +400,8 @@ fn compact_within_reach(
         let (dx, dy, dz) = (at[0] - xr[t], at[1] - yr[t], at[2] - zr[t]);
         out[found] = first + t as u32;
         codes[found] = code;
-        found += (dx * dx + dy * dy + dz * dz < reach2) as usize;
+        let allowed = mask.is_none_or(|(roles, excluded)| roles[t] & excluded == 0);
+        found += (dx * dx + dy * dy + dz * dz < reach2 && allowed) as usize;
     }
     found
 }
@@ -534,7 +552,8 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     /// The block compaction keeps exactly the candidates a one-at-a-time loop keeps, in the same order, for runs of
-    /// every length from 0 to 13 (whole blocks of four and every tail), distances straddling the reach included.
+    /// every length from 0 to 13 (whole blocks of four and every tail), distances straddling the reach included,
+    /// with and without a mask of roles.
     #[test]
     fn the_block_compaction_keeps_what_the_scalar_loop_keeps_in_order() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
@@ -547,20 +566,27 @@ mod tests {
                 let at = [0.1, -0.2, 0.05];
                 let first = rng.random_range(0..1000u32);
                 let (mut out, mut codes) = (vec![0u32; 2 + len + 3], vec![0u8; 2 + len + 3]);
+                let roles: Vec<u8> = (0..len).map(|_| rng.random_range(0..4u8)).collect();
+                let masked = rng.random_bool(0.5);
+                let mask = masked.then(|| (&roles[..], FROZEN));
+                let reach = Reach {
+                    reach2,
+                    first,
+                    code: 7,
+                };
                 let found = compact_within_reach(
                     at,
                     [&run[0], &run[1], &run[2]],
-                    reach2,
-                    first,
-                    7,
-                    &mut out,
-                    &mut codes,
+                    mask,
+                    reach,
+                    (&mut out, &mut codes),
                     2,
                 );
                 let want: Vec<u32> = (0..len)
                     .filter(|&t| {
                         let d = [0, 1, 2].map(|a| at[a] - run[a][t]);
-                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach2
+                        let allowed = !masked || roles[t] & FROZEN == 0;
+                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < reach2 && allowed
                     })
                     .map(|t| first + t as u32)
                     .collect();
