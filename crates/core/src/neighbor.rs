@@ -229,21 +229,28 @@ impl NeighborList {
                         let (xs, ys, zs) = (xi + s[0], yi + s[1], zi + s[2]);
                         let first = range.start;
                         let (xr, yr, zr) = (&x[range.clone()], &y[range.clone()], &z[range]);
-                        // Mobile rows of a scene without colloids (all rows of a fluid, most of a walled channel)
-                        // need no mask.
-                        let mask = masked.then(|| (&roles[first..first + xr.len()], excluded));
-                        found = compact_within_reach(
-                            [xs, ys, zs],
-                            [xr, yr, zr],
-                            mask,
-                            Reach {
-                                reach2,
-                                first: first as u32,
-                                code,
-                            },
-                            (out, out_codes),
-                            found,
-                        );
+                        let reach = Reach {
+                            reach2,
+                            first: first as u32,
+                            code,
+                        };
+                        let coords = [xr, yr, zr];
+                        let outputs = (&mut *out, &mut *out_codes);
+                        // Two calls, so that the mask's test drops out of the copy that mobile rows of a scene
+                        // without colloids take (all rows of a fluid, most of a walled channel).
+                        found = if masked {
+                            let mask = (&roles[first..first + xr.len()], excluded);
+                            compact_within_reach(
+                                [xs, ys, zs],
+                                coords,
+                                Some(mask),
+                                reach,
+                                outputs,
+                                found,
+                            )
+                        } else {
+                            compact_within_reach([xs, ys, zs], coords, None, reach, outputs, found)
+                        };
                     }
                     nbrs.truncate(before + found);
                     codes.truncate(before + found);
@@ -317,7 +324,7 @@ struct Reach {
 /// increasing t. Returns the new `found`. Every candidate is written and the cursor advances only for those kept
 /// (about a quarter, so a branch would be mispredicted constantly). Both outputs must hold `found` + the run's
 /// length + 3 entries: a block of four writes four.
-#[inline]
+#[inline(always)]
 fn compact_within_reach(
     at: [f64; 3],
     run: [&[f64]; 3],
