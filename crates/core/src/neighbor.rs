@@ -206,8 +206,6 @@ impl NeighborList {
                         continue;
                     }
                     let masked = any_extended || roles[i] & FROZEN != 0;
-                    // Branch-free compaction: every candidate is written, and the cursor advances only for those
-                    // within reach. About a quarter are, so a branch here would be mispredicted constantly.
                     let runs = grid.runs(c);
                     let candidates = runs
                         .iter()

@@ -118,11 +118,9 @@ fn main() {
         .unwrap_or(256);
     let n = mib * (1 << 20) / 8;
     let all = rayon::current_num_threads();
+    let counts = if all > 1 { vec![1, all] } else { vec![1] };
     let mut rows = Vec::new();
-    for threads in [1, all] {
-        if threads == 1 && !rows.is_empty() {
-            continue;
-        }
+    for threads in counts {
         let (copy, triad) = stream(n, threads);
         let flops = peak_flops(threads, 20_000_000);
         rows.push(format!(

@@ -141,12 +141,17 @@ pub fn read(path: &Path) -> Result<(CheckpointHeader, EngineState), CheckpointEr
         (n, k, need)
     };
     if !whole {
-        return Err(match parsed {
-            None => truncated(header_end.saturating_add(32)),
-            Some(Ok(header)) if expected(&header).2 > buf.len() => truncated(expected(&header).2),
-            _ => CheckpointError::Checksum {
+        let need = match &parsed {
+            Some(Ok(header)) => expected(header).2,
+            Some(Err(_)) => 0,
+            None => header_end.saturating_add(32),
+        };
+        return Err(if need > buf.len() {
+            truncated(need)
+        } else {
+            CheckpointError::Checksum {
                 path: path.to_path_buf(),
-            },
+            }
         });
     }
     // Whole and checked: a header that does not parse or lengths that disagree come from a writer, not from damage.
