@@ -25,6 +25,8 @@
 # so each row's kT − 1 is the time step's error alone. One row per run in OUT/equilibrium.csv: integrator, dt,
 # status, reason, steps, wall seconds, CPU seconds per τ, fluid and colloid kT (thermo rows after the first tenth,
 # eight-block errors).
+# `timestep.sh cost [OUT=data/timestep] [TIME=10]`: the suspension's integrators timed side by side (ROUNDS
+# rounds, two runs at a time from the study's first start): OUT/cost.csv, CPU seconds per τ and by phase.
 # Runs that exist with a summary are kept (delete OUT/runs/NAME to redo one). One thread per run.
 set -euo pipefail
 system=${1:?usage: timestep.sh fluid|suspension ...}; shift
@@ -35,10 +37,18 @@ integrator_table() {
     velocity-verlet) printf 'kind = "groot-warren"\nlambda = 0.5' ;;
     groot-warren-0.65) printf 'kind = "groot-warren"\nlambda = 0.65' ;;
     shardlow) printf 'kind = "shardlow"' ;;
-    shardlow-baoab) printf 'kind = "shardlow"\norder = "baoab"' ;;
-    shardlow-baoab-ou) printf 'kind = "shardlow"\norder = "baoab"\nexact_wall_drift = true' ;;
-    shardlow-baoab-ou-lub*) printf 'kind = "shardlow"\norder = "baoab"\nexact_wall_drift = true\nlubrication_sweeps = %s' "${1#shardlow-baoab-ou-lub}" ;;
-    shardlow-baoab-lub*) printf 'kind = "shardlow"\norder = "baoab"\nlubrication_sweeps = %s' "${1#shardlow-baoab-lub}" ;;
+    shardlow-baoab*)
+      # shardlow-baoab[-ou][-lubN][-wsN]: the BAOAB order with its wall options (docs/model.md).
+      printf 'kind = "shardlow"\norder = "baoab"'
+      local option
+      for option in $(tr '-' ' ' <<<"${1#shardlow-baoab}"); do
+        case $option in
+          ou) printf '\nexact_wall_drift = true' ;;
+          lub*) printf '\nlubrication_sweeps = %s' "${option#lub}" ;;
+          ws*) printf '\nwall_substeps = %s' "${option#ws}" ;;
+          *) echo "timestep: unknown BAOAB option $option in $1" >&2; exit 1 ;;
+        esac
+      done ;;
     shardlow-sub*) printf 'kind = "shardlow"\ncolloid_substeps = %s' "${1#shardlow-sub}" ;;
   esac
 }
@@ -53,7 +63,7 @@ simulate_once() {
   rm -rf "$run"
   # CPU seconds (user + system) beside the wall time: runs side by side share the cores, which stretches wall
   # time, not CPU time.
-  /usr/bin/time -o "$run.time" -f '%U %S' "$bin" simulate "$scene" --out "$run" --threads 1 --quiet "$@" \
+  /usr/bin/time -o "$run.time" -f '%U %S' "$bin" simulate "$scene" --out "$run" --threads "${THREADS:-1}" --quiet "$@" \
     --set "run.dt=$dt" --set "run.steps=$steps" --set "output.frame_interval=$frame" \
     --set "output.thermo_interval=$thermo" --set "output.checkpoint_interval=$steps" 2> "$run.log" || true
 }
@@ -197,7 +207,57 @@ if [ "$system" = equilibrium ]; then
   exit 0
 fi
 
-[ "$system" = suspension ] || { echo "timestep: unknown system $system (fluid, suspension or equilibrium)" >&2; exit 1; }
+if [ "$system" = cost ]; then
+  # The CPU cost per τ of the suspension's integrators, timed side by side: the CPU seconds of the suspension
+  # study's rows come from runs days apart on a shared machine, whose speed changes by ±20 %; these come from
+  # ROUNDS rounds in which every integrator runs TIME τ from the study's first start, two at a time (one thread
+  # each), in a rotated order per round. One row per integrator and Δt in OUT/cost.csv: CPU seconds per τ (user
+  # + system; mean and spread over the rounds) and the engine's seconds per τ by phase.
+  out=${1:-data/timestep}
+  time=${2:-10}
+  rounds=${ROUNDS:-3}
+  runs="$out/runs/cost"
+  start="$out/runs/suspension/start-1/checkpoint.bin"
+  [ -f "$start" ] || { echo "timestep: no $start (run timestep.sh suspension first)" >&2; exit 1; }
+  plan=(${COST_PLAN:-velocity-verlet:0.0025 velocity-verlet:0.005 velocity-verlet:0.0125 shardlow-baoab:0.03 shardlow-baoab-ou-lub4-ws3:0.03 shardlow-baoab-ou-lub4-ws5:0.05})
+  for r in $(seq 1 "$rounds"); do
+    mkdir -p "$runs/$r"
+    n=${#plan[@]}
+    for j in $(seq 0 $((n - 1))); do
+      entry=${plan[$(((j + r) % n))]}
+      name=${entry%%:*}; dt=${entry#*:}
+      [ -f "$out/scenes/suspension-$name.toml" ] || { echo "timestep: no scene for $name (run timestep.sh suspension)" >&2; exit 1; }
+      while [ "$(jobs -rp | wc -l)" -ge 2 ]; do wait -n || true; done
+      simulate_once "$runs/$r/$name-dt$dt" "$out/scenes/suspension-$name.toml" "$dt" \
+        "$(python3 -c "print(round($time / $dt))")" --initial "$start" --set output.stress_samples=1 &
+    done
+    wait
+  done
+  python3 - "$runs" "$out/cost.csv" "$rounds" "${plan[@]}" <<'PY'
+import csv, json, sys
+runs, table, rounds, plan = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4:]
+phases = ["pair_forces", "gather", "neighbor", "friction", "integrate", "walls", "body_force"]
+out = []
+for entry in plan:
+    name, dt = entry.split(":")
+    cpu, ph = [], {p: 0.0 for p in phases}
+    for r in range(1, rounds + 1):
+        run = f"{runs}/{r}/{name}-dt{dt}"
+        s = json.load(open(f"{run}/summary.json"))
+        tau = s["steps"] * float(s["dt"])
+        cpu.append(sum(map(float, open(run + ".time").read().split()[-2:])) / tau)
+        for p in phases:
+            ph[p] += s.get("phase_seconds", {}).get(p, 0.0) / tau / rounds
+    m = sum(cpu) / len(cpu)
+    out.append({"integrator": name, "dt": dt, "rounds": rounds, "cpu_seconds_per_tau": m,
+                "cpu_min": min(cpu), "cpu_max": max(cpu)} | {f"seconds_{p}": ph[p] for p in phases})
+with open(table, "w", newline="") as fh:
+    w = csv.DictWriter(fh, list(out[0])); w.writeheader(); w.writerows(out)
+print(f"timestep: wrote {table}", file=sys.stderr)
+PY
+  exit 0
+fi
+[ "$system" = suspension ] || { echo "timestep: unknown system $system (fluid, suspension, equilibrium or cost)" >&2; exit 1; }
 # The suspension's plug velocity wanders by ±10 % over hundreds of τ (the plug's structure and position change
 # slowly: data/timestep/long), so one window per Δt cannot resolve a 2 % time-step error. Paired windows can: from
 # each of STARTS states of one developed flow, every integrator and Δt runs the same WINDOW τ, and the difference
@@ -220,7 +280,17 @@ plan=(
   "shardlow-baoab-lub4|0.02 0.03 0.04 0.05"
   "shardlow-baoab-lub8|0.03 0.05"
   "shardlow-baoab-ou-lub4|0.02 0.03 0.05"
+  "shardlow-baoab-ou-ws12|0.03"
+  "shardlow-baoab-ou-lub4-ws3|0.03|${DEEP_STARTS:-24}"
+  "shardlow-baoab-ou-lub4-ws4|0.04|${DEEP_STARTS:-24}"
+  "shardlow-baoab-ou-lub4-ws5|0.05|${DEEP_STARTS:-24}"
 )
+# An entry's third field: its own number of starts (the candidate for the issue's 1 % needs more than STARTS to
+# resolve it); the reference runs from as many starts as any entry asks for.
+most=$starts
+for entry in "${plan[@]}"; do
+  IFS='|' read -r _ _ n <<<"$entry"; [ "${n:-$starts}" -gt "$most" ] && most=$n
+done
 reference="velocity-verlet-dt0.0025"
 for entry in "${plan[@]}"; do
   IFS='|' read -r name _ <<<"$entry"; scene_with "$scene" "$name" "$out/scenes/suspension-$name.toml"
@@ -231,10 +301,11 @@ dev=$out/scenes/suspension-shardlow-baoab.toml
 chain=(--set output.frame_interval=333 --set output.thermo_interval=33 --set output.checkpoint_interval=3333
        --set output.stress_samples=1)
 simulate_once "$runs/develop" "$dev" 0.03 33333 "${chain[@]}"
-for k in $(seq 1 "$starts"); do
+for k in $(seq 1 "$most"); do
   prev=$runs/develop; [ "$k" -gt 1 ] && prev=$runs/start-$((k - 1))
   [ -f "$prev/checkpoint.bin" ] || { echo "timestep: no state $prev/checkpoint.bin ($prev.log)" >&2; exit 1; }
-  simulate_once "$runs/start-$k" "$dev" 0.03 3333 --initial "$prev/checkpoint.bin" "${chain[@]}"
+  # Two threads: the chain is sequential, and its states are the same bits on any thread count.
+  THREADS=2 simulate_once "$runs/start-$k" "$dev" 0.03 3333 --initial "$prev/checkpoint.bin" "${chain[@]}"
 done
 # `arm K NAME DT`: the window from start K, analysed like the paper-scale runs from the end of its first quarter.
 arm() {
@@ -259,17 +330,18 @@ arm() {
 }
 # The reference first, then the integrators named in FIRST (space-separated), then the rest: each integrator and
 # Δt from every start before the next, so that a study stopped early has whole rows.
-pairs=("velocity-verlet 0.0025")
+pairs=("velocity-verlet 0.0025 $most")
 for pass in first rest; do
   for entry in "${plan[@]}"; do
-    IFS='|' read -r name dts <<<"$entry"
+    IFS='|' read -r name dts n <<<"$entry"
     case " ${FIRST:-} " in *" $name "*) [ $pass = first ] || continue ;; *) [ $pass = rest ] || continue ;; esac
-    for dt in $dts; do [ "$name-dt$dt" = "$reference" ] || pairs+=("$name $dt"); done
+    for dt in $dts; do [ "$name-dt$dt" = "$reference" ] || pairs+=("$name $dt ${n:-$starts}"); done
   done
 done
 jobs_list=()
 for pair in "${pairs[@]}"; do
-  for k in $(seq 1 "$starts"); do jobs_list+=("$k $pair"); done
+  read -r name dt n <<<"$pair"
+  for k in $(seq 1 "$n"); do jobs_list+=("$k $name $dt"); done
 done
 for job in "${jobs_list[@]}"; do
   while [ "$(jobs -rp | wc -l)" -ge "$lanes" ]; do wait -n || true; done
@@ -324,11 +396,11 @@ keys = ["plug", "band", "thickness", "kt_fluid", "kt_colloid", "kt_colloid_core"
 phases = ["pair_forces", "gather", "neighbor", "friction", "integrate", "walls", "body_force"]
 out = []
 for entry in plan:
-    name, dts = entry.split("|")
+    name, dts, *own = entry.split("|")
     for dt in dts.split():
         row = {"integrator": name, "dt": dt, "window": window}
         arms, reasons = [], []
-        for k in range(1, starts + 1):
+        for k in range(1, (int(own[0]) if own and own[0] else starts) + 1):
             a, why = arm(k, f"{name}-dt{dt}")
             ref, _ = arm(k, reference)
             if a is None:

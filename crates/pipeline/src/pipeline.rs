@@ -219,6 +219,15 @@ pub struct IntegratorChoice {
     /// between two half drifts, docs/model.md).
     #[serde(default)]
     pub order: Option<String>,
+    /// For `shardlow` with `order = "baoab"`: the wall options of the splitting (docs/model.md), passed to the
+    /// scene's `[integrator]` as they are. They concern colloids at walls, so the fluid scan leaves an entry
+    /// that sets any of them out.
+    #[serde(default)]
+    pub exact_wall_drift: Option<bool>,
+    #[serde(default)]
+    pub lubrication_sweeps: Option<u32>,
+    #[serde(default)]
+    pub wall_substeps: Option<u32>,
 }
 
 fn groot_warren() -> String {
@@ -232,6 +241,22 @@ impl IntegratorChoice {
         if self.order.is_some() && self.kind != "shardlow" {
             anyhow::bail!("integrator {}: only shardlow takes an order", self.name);
         }
+        if self.has_wall_options() && self.order.as_deref() != Some("baoab") {
+            anyhow::bail!(
+                "integrator {}: exact_wall_drift, lubrication_sweeps and wall_substeps go with kind = \"shardlow\", order = \"baoab\" here",
+                self.name
+            );
+        }
+        let wall_options: String = [
+            self.exact_wall_drift
+                .map(|b| format!(", exact_wall_drift = {b}")),
+            self.lubrication_sweeps
+                .map(|n| format!(", lubrication_sweeps = {n}")),
+            self.wall_substeps.map(|n| format!(", wall_substeps = {n}")),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         match (self.kind.as_str(), self.lambda) {
             ("groot-warren", Some(l)) => Ok(vec![format!(
                 "integrator={{ kind = \"groot-warren\", lambda = {l} }}"
@@ -239,7 +264,7 @@ impl IntegratorChoice {
             ("shardlow", None) => match self.order.as_deref() {
                 None => Ok(vec!["integrator={ kind = \"shardlow\" }".into()]),
                 Some(o @ ("s1" | "baoab")) => Ok(vec![format!(
-                    "integrator={{ kind = \"shardlow\", order = \"{o}\" }}"
+                    "integrator={{ kind = \"shardlow\", order = \"{o}\"{wall_options} }}"
                 )]),
                 Some(o) => {
                     anyhow::bail!("integrator {}: unknown order {o} (s1 or baoab)", self.name)
@@ -256,6 +281,13 @@ impl IntegratorChoice {
                 self.name
             ),
         }
+    }
+
+    /// Whether it sets any of the splitting's wall options (which the fluid scan has no walls for).
+    pub fn has_wall_options(&self) -> bool {
+        self.exact_wall_drift.is_some()
+            || self.lubrication_sweeps.is_some()
+            || self.wall_substeps.is_some()
     }
 
     /// How the scan's legend names it.
@@ -652,7 +684,7 @@ fn expand(file: &PipelineFile, pipeline: &Path) -> Result<Vec<Expanded>> {
                     }
                 })
                 .collect();
-            if let Some(fluid) = &sa.fluid {
+            if let Some(fluid) = sa.fluid.as_ref().filter(|_| !integ.has_wall_options()) {
                 let base = root.join(&fluid.scene);
                 for &dt in &fluid.dts {
                     let name = format!("scan-fluid-{slug}-dt{dt}");
@@ -1108,7 +1140,23 @@ mod tests {
             kind: kind.into(),
             lambda,
             order: order.map(String::from),
+            exact_wall_drift: None,
+            lubrication_sweeps: None,
+            wall_substeps: None,
         };
+        let walls = |order: Option<&str>| IntegratorChoice {
+            exact_wall_drift: Some(true),
+            lubrication_sweeps: Some(4),
+            wall_substeps: Some(3),
+            ..choice("shardlow", None, order)
+        };
+        assert_eq!(
+            walls(Some("baoab")).overrides().unwrap(),
+            vec![
+                "integrator={ kind = \"shardlow\", order = \"baoab\", exact_wall_drift = true, lubrication_sweeps = 4, wall_substeps = 3 }"
+                    .to_string()
+            ]
+        );
         assert_eq!(
             choice("shardlow", None, Some("baoab")).overrides().unwrap(),
             vec!["integrator={ kind = \"shardlow\", order = \"baoab\" }".to_string()]
@@ -1122,6 +1170,10 @@ mod tests {
             (
                 choice("groot-warren", Some(0.5), Some("baoab")),
                 "only shardlow takes an order",
+            ),
+            (
+                walls(None),
+                "go with kind = \"shardlow\", order = \"baoab\"",
             ),
         ] {
             let e = c.overrides().unwrap_err();

@@ -12,7 +12,7 @@ use crate::scene::NeighborRanges;
 use crate::scene::{Scene, Species};
 use crate::substeps::ColloidSubsteps;
 use crate::thermo::ThermoSample;
-use crate::walls::{self, BounceBack, WallLubrication};
+use crate::walls::{self, BounceBack, WallDrift, WallLubrication};
 use crate::{SimError, init};
 
 /// Width of the y slabs whose mean flow the peculiar temperatures are taken relative to, in r_c. Thin, because
@@ -62,8 +62,8 @@ pub struct Engine {
     substeps: Option<ColloidSubsteps>,
     /// The splitting's sweep between two half drifts (BAOAB) rather than after the step (S1).
     sweep_at_midpoint: bool,
-    /// BAOAB only: the colloids in wall contact move along the normal by the exact flow of their wall friction.
-    exact_wall_drift: bool,
+    /// BAOAB only: how the colloids in wall contact move along the normal during the sweep.
+    wall_drift: WallDrift,
     /// The lubrication pairs' sweeps per friction step (1: one, over Δt).
     lubrication_sweeps: usize,
     /// Under BAOAB, the sweep's stress per class and particle id, taken at the midpoint where its impulses
@@ -331,7 +331,14 @@ impl Engine {
                     ..
                 }
             ),
-            exact_wall_drift: scene.integrator.exact_wall_drift(),
+            wall_drift: match (
+                scene.integrator.exact_wall_drift(),
+                scene.integrator.wall_substeps(),
+            ) {
+                (false, _) => WallDrift::HalfDrifts,
+                (true, 1) => WallDrift::Exact,
+                (true, n) => WallDrift::Substeps(n),
+            },
             lubrication_sweeps: scene.integrator.lubrication_sweeps(),
             sweep_stress: Vec::new(),
             stress_requested: true,
@@ -552,7 +559,7 @@ impl Engine {
             self.drift(0.5 * dt, dt);
         }
         self.timers.integrate += clock.lap();
-        self.bounce_and_rebuild(dt, &mut clock);
+        self.bounce_and_rebuild(dt, &mut clock, false);
         self.predict(dt);
         self.step += 1;
         self.timers.integrate += clock.lap();
@@ -574,29 +581,39 @@ impl Engine {
     fn step_baoab(&mut self) {
         let dt = self.dt;
         let mut clock = Lap::start();
+        let walks = matches!(self.wall_drift, WallDrift::Substeps(_));
+        if let (true, Some(lub)) = (walks, &mut self.wall_lubrication) {
+            lub.choose_walkers(&self.particles);
+        }
         self.drift(0.5 * dt, 0.5 * dt);
         self.timers.integrate += clock.lap();
-        self.bounce_and_rebuild(0.5 * dt, &mut clock);
+        self.bounce_and_rebuild(0.5 * dt, &mut clock, walks);
         self.step += 1;
         self.friction_step(dt);
         self.cache_sweep_stress();
         self.timers.friction += clock.lap();
         self.drift(0.0, 0.5 * dt);
         self.timers.integrate += clock.lap();
-        self.bounce_and_rebuild(0.5 * dt, &mut clock);
+        self.bounce_and_rebuild(0.5 * dt, &mut clock, false);
         self.compute_forces(&mut clock);
         self.kick(dt);
         self.timers.integrate += clock.lap();
     }
 
-    /// Bounce-back after a drift of `dt`, then the list rebuilt if a particle has moved half the skin.
-    fn bounce_and_rebuild(&mut self, dt: f64, clock: &mut Lap) {
+    /// Bounce-back after a drift of `dt` (except for the wall substeps' walkers where `skip_walkers`), then the
+    /// list rebuilt if a particle has moved half the skin.
+    fn bounce_and_rebuild(&mut self, dt: f64, clock: &mut Lap, skip_walkers: bool) {
         if let Some(bounce) = &self.bounce {
+            let skip = match (&self.wall_lubrication, skip_walkers) {
+                (Some(lub), true) => lub.walkers(),
+                _ => &[],
+            };
             bounce.apply(
                 &mut self.particles,
                 dt,
                 &mut self.bounce_counts,
                 &mut self.wall_impulse,
+                skip,
             );
             self.timers.walls += clock.lap();
         }
@@ -673,7 +690,7 @@ impl Engine {
                     &mut on_frozen,
                 );
                 if let Some(lub) = &mut self.wall_lubrication {
-                    let f = lub.sweep(p, &self.inv_mass, sweep, noise, part, self.exact_wall_drift);
+                    let f = lub.sweep(p, &self.inv_mass, sweep, noise, part, self.wall_drift);
                     if k == 0 {
                         on_walls = f;
                     } else {
@@ -695,6 +712,13 @@ impl Engine {
             for &(i, d) in lub.shifts() {
                 for a in 0..3 {
                     self.particles.pos[a][i as usize] += d[a];
+                }
+            }
+            // The wall substeps' bounce-backs, booked as the drifts' own are.
+            for &(i, side, impulse) in lub.bounced() {
+                self.bounce_counts[self.particles.species[i as usize] as usize] += 1;
+                for a in 0..3 {
+                    self.wall_impulse[side][a] += impulse[a];
                 }
             }
         }

@@ -33,6 +33,10 @@ pub enum Integrator {
         exact_wall_drift: bool,
         /// Sweeps of the lubrication pairs (colloid–colloid and colloid–wall) per step, over Δt/n each.
         lubrication_sweeps: usize,
+        /// With `exact_wall_drift`: the substeps in which each colloid near the wall follows its normal motion
+        /// through every lubrication sweep, its friction taken at each substep's gap and bounce-back inside them
+        /// (1: one exact flow per sweep at the midpoint's friction; [`crate::walls::WallLubrication::sweep`]).
+        wall_substeps: usize,
     },
 }
 
@@ -56,6 +60,14 @@ impl Integrator {
             Self::Shardlow {
                 lubrication_sweeps, ..
             } => *lubrication_sweeps,
+        }
+    }
+
+    /// The substeps of the exact wall drift per lubrication sweep (1: one flow per sweep, or no exact drift).
+    pub fn wall_substeps(&self) -> usize {
+        match self {
+            Self::GrootWarren { .. } => 1,
+            Self::Shardlow { wall_substeps, .. } => *wall_substeps,
         }
     }
 

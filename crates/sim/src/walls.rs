@@ -126,12 +126,16 @@ impl BounceBack {
     /// the allowed region, r_c (bisection, which also finds the flank of a square well), and it is placed where
     /// the reversed remainder of the step takes it, 2·r_c − r: the mirror image for a planar wall. Should that
     /// point not be allowed (a corner of a rough surface), r_old is used instead.
+    ///
+    /// `skip` (sorted indices) are left alone: the colloids whose normal motion the wall substeps follow in this
+    /// step ([`WallLubrication::walkers`]).
     pub fn apply(
         &self,
         p: &mut Particles,
         dt: f64,
         counts: &mut [u64],
         impulse: &mut [[f64; 3]; 2],
+        skip: &[u32],
     ) {
         let c = &self.channel;
         let (lo, hi) = (c.ridge_top(), c.ly - c.ridge_top());
@@ -144,7 +148,7 @@ impl BounceBack {
             if (y > lo + radius && y < hi - radius) || !self.bounces[s] {
                 continue;
             }
-            if self.allowed(p.pos[0][i], y, radius) {
+            if self.allowed(p.pos[0][i], y, radius) || skip.binary_search(&(i as u32)).is_ok() {
                 continue;
             }
             let new = [p.pos[0][i], y, p.pos[2][i]];
@@ -230,9 +234,41 @@ pub struct WallLubrication {
     /// displacement.
     shifts: Vec<(u32, [f64; 3])>,
     /// Per contact of the sweep's parts so far, with the exact drift: the normal velocity the step's first half
-    /// drift used and the exact displacement of the parts so far.
+    /// drift used and the exact displacement of the parts so far (with substeps: the walk's gap so far).
     travelled: Vec<(f64, f64)>,
+    /// The bounce-backs inside the wall substeps of the last sweep.
+    bounced: Vec<(u32, usize, [f64; 3])>,
+    /// The colloids the wall substeps follow through this step, chosen where it began: id, lubrication,
+    /// normal, gap, distance to the surface point and side (sorted by id); their indices then (sorted), for the
+    /// first half drift; and their indices at the sweep, after the list build that may come between (which
+    /// sorts the particles by cell).
+    walkers: Vec<(u32, Lubrication, [f64; 3], f64, f64, usize)>,
+    walker_indices: Vec<u32>,
+    walker_now: Vec<usize>,
 }
+
+/// How the splitting's sweep moves a colloid in the wall gap along the normal (BAOAB).
+///
+/// `HalfDrifts`: not at all; the half drifts around the sweep move it. Where γΔt ≫ 1 (γΔt = 3.6 at the ξ_min cap
+/// for Δt = 0.03) drift–friction–drift makes a fresh thermal velocity every step and moves the colloid by it, a
+/// diffusion kT·Δt/(2m) instead of kT/ζ, so the colloids cross the capped gap and reach the bounce-back too often.
+/// `Exact`: the exact Ornstein–Uhlenbeck flow of position and velocity under the midpoint's friction. It still
+/// meets the wall too often: a 1-D model (a free body of the colloid's mass against the wall at kT = 1, which
+/// must hit it ρ(0)·√(kT/2πm) times per unit time) does 23 % more bounce-backs at Δt = 0.03 than at 0.0025,
+/// because ζ(ξ) changes tenfold across the gap within one flow and the surface is tested only at the step's
+/// ends. `Substeps(n)`: the flow in n substeps per sweep, ζ and the surface at each (the model: within 1 % of
+/// Δt = 0.0025 at Δt = 0.03 with 12; docs/validation.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WallDrift {
+    HalfDrifts,
+    Exact,
+    Substeps(usize),
+}
+
+/// How far beyond its activation gap (r_c) a colloid at the step's midpoint is still walked by
+/// [`WallDrift::Substeps`]: it can then enter the gap within the step (it moves ≈ 0.006 per step at Δt = 0.03)
+/// only from inside the walk.
+pub const SUBSTEP_REACH: f64 = 0.25;
 
 impl WallLubrication {
     /// None when no species lubricates against the wall.
@@ -248,15 +284,21 @@ impl WallLubrication {
             last: Vec::new(),
             shifts: Vec::new(),
             travelled: Vec::new(),
+            bounced: Vec::new(),
+            walkers: Vec::new(),
+            walker_indices: Vec::new(),
+            walker_now: Vec::new(),
         })
     }
 
-    /// Every colloid within the activation gap of the surface: its index, its lubrication, the unit normal at the
-    /// nearest surface point, the gap, the distance from that point to the centre and the wall's side.
+    /// Every colloid within the activation gap of the surface, plus `reach`: its index, its lubrication, the
+    /// unit normal at the nearest surface point, the gap, the distance from that point to the centre and the
+    /// wall's side.
     fn contacts<'a>(
         &'a self,
         pos: &'a [Vec<f64>; 3],
         species: &'a [u16],
+        reach: f64,
     ) -> impl Iterator<Item = (usize, Lubrication, [f64; 3], f64, f64, usize)> + 'a {
         let c = &self.channel;
         (0..species.len()).filter_map(move |i| {
@@ -264,13 +306,13 @@ impl WallLubrication {
             let lub = self.per_species[s]?;
             let radius = self.radius[s];
             let (x, y) = (pos[0][i], pos[1][i]);
-            let margin = c.ridge_top() + radius + lub.activation;
+            let margin = c.ridge_top() + radius + lub.activation + reach;
             if y > margin && y < c.ly - margin {
                 return None;
             }
             let near = c.nearest(x, y);
             let gap = near.distance - radius;
-            if gap >= lub.activation || near.distance <= 0.0 {
+            if gap >= lub.activation + reach || near.distance <= 0.0 {
                 return None;
             }
             let n = [
@@ -296,7 +338,7 @@ impl WallLubrication {
         let mut on_walls = [[0.0; 3]; 2];
         let mut last = std::mem::take(&mut self.last);
         last.clear();
-        for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species) {
+        for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species, 0.0) {
             let theta = noise.theta(p.id[i], WALL_KEY) * inv_sqrt_dt;
             let f = lub.evaluate(gap, n[0] * vel[0][i] + n[1] * vel[1][i], theta);
             let fv = n.map(|na| f * na);
@@ -318,14 +360,10 @@ impl WallLubrication {
     /// engine): the forces are impulse / `part.step_dt`, added to those of the earlier parts, and the exact
     /// drift's correction comes with the last part.
     ///
-    /// With `exact_drift` (the BAOAB order, whose two half drifts around this sweep move the colloid by
-    /// ½Δt·(u₀ + u′) along the normal, u₀ the velocity they start from and u′ the swept one) it also records, for
-    /// [`WallLubrication::shifts`], the correction that makes the step's normal displacement that of the exact
-    /// Ornstein–Uhlenbeck flow of position and velocity under the friction γ = ζ/m: mean u·(1 − e^{−γΔt})/γ and
-    /// its noise, correlated with the velocity's (a second Gaussian keyed by the id and `WALL_KEY − 1`). Why:
-    /// where γΔt ≫ 1 (γΔt = 3.6 at the ξ_min cap for Δt = 0.03), drift–friction–drift makes a fresh thermal
-    /// velocity every step and moves the colloid by it, a diffusion kT·Δt/(2m) instead of kT/ζ, so the colloids
-    /// cross the capped gap and reach the bounce-back too often (docs/validation.md).
+    /// `drift` says how the colloid moves along the normal meanwhile (the BAOAB order, whose two half drifts
+    /// around this sweep move it by ½Δt·(u₀ + u′), u₀ the velocity they start from and u′ the swept one):
+    /// [`WallDrift::Exact`] and [`WallDrift::Substeps`] record, for [`WallLubrication::shifts`], the correction
+    /// that makes the step's normal displacement that of the exact flow; see [`WallDrift`] for why.
     pub fn sweep(
         &mut self,
         p: &Particles,
@@ -333,8 +371,12 @@ impl WallLubrication {
         sweep: &mut FrictionSweep,
         noise: PairNoise,
         part: SweepPart,
-        exact_drift: bool,
+        drift: WallDrift,
     ) -> [[f64; 3]; 2] {
+        if let WallDrift::Substeps(n) = drift {
+            return self.sweep_in_substeps(p, inv_mass, sweep, noise, part, n);
+        }
+        let exact_drift = drift == WallDrift::Exact;
         let (dt, step_dt) = (part.dt(), part.step_dt);
         let mut on_walls = [[0.0; 3]; 2];
         let mut last = std::mem::take(&mut self.last);
@@ -345,7 +387,9 @@ impl WallLubrication {
         }
         let mut shifts = std::mem::take(&mut self.shifts);
         shifts.clear();
-        for (k, (i, lub, n, gap, distance, side)) in self.contacts(&p.pos, &p.species).enumerate() {
+        for (k, (i, lub, n, gap, distance, side)) in
+            self.contacts(&p.pos, &p.species, 0.0).enumerate()
+        {
             let w = inv_mass[p.species[i] as usize];
             let friction = PairFriction {
                 zeta: lub.friction(gap),
@@ -391,6 +435,150 @@ impl WallLubrication {
         self.travelled = travelled;
         self.last = last;
         on_walls
+    }
+
+    /// For [`WallDrift::Substeps`], at the start of a step (before its first half drift): the colloids within
+    /// [`SUBSTEP_REACH`] beyond their activation gap, which the step's sweep will walk from here. The first half
+    /// drift leaves them to the walk (they may end it a little past the surface, which the sweep's pairs
+    /// tolerate), so that their crossings are the walk's alone.
+    pub fn choose_walkers(&mut self, p: &Particles) {
+        let (mut walkers, mut indices) = (
+            std::mem::take(&mut self.walkers),
+            std::mem::take(&mut self.walker_indices),
+        );
+        walkers.clear();
+        indices.clear();
+        for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species, SUBSTEP_REACH) {
+            walkers.push((p.id[i], lub, n, gap, distance, side));
+            indices.push(i as u32);
+        }
+        walkers.sort_unstable_by_key(|w| w.0);
+        self.walkers = walkers;
+        self.walker_indices = indices;
+    }
+
+    /// The walkers' indices in the particles' present order, in the order of `walkers`.
+    fn find_walkers(&mut self, p: &Particles) {
+        let mut now = std::mem::take(&mut self.walker_now);
+        now.clear();
+        now.resize(self.walkers.len(), usize::MAX);
+        let c = &self.channel;
+        for i in 0..p.len() {
+            let s = p.species[i] as usize;
+            let Some(lub) = self.per_species[s] else {
+                continue;
+            };
+            // A walker has moved less than a skin since it was chosen within this margin.
+            let margin = c.ridge_top() + self.radius[s] + lub.activation + SUBSTEP_REACH + 1.0;
+            let y = p.pos[1][i];
+            if y > margin && y < c.ly - margin {
+                continue;
+            }
+            if let Ok(k) = self.walkers.binary_search_by_key(&p.id[i], |w| w.0) {
+                now[k] = i;
+            }
+        }
+        debug_assert!(now.iter().all(|&i| i != usize::MAX), "a walker was lost");
+        self.walker_now = now;
+    }
+
+    /// The colloids of [`WallLubrication::choose_walkers`] (sorted indices).
+    pub fn walkers(&self) -> &[u32] {
+        &self.walker_indices
+    }
+
+    /// [`WallLubrication::sweep`] with [`WallDrift::Substeps`]: every colloid of
+    /// [`WallLubrication::choose_walkers`] follows its gap ξ along the normal it had where the step began, from
+    /// there, through the whole step: `substeps` exact flows per part, each with the friction ζ(ξ) of the gap it
+    /// starts from, and a bounce-back (ξ → −ξ, every velocity component reversed, booked in
+    /// [`WallLubrication::bounced`]) where it crosses the surface. The colloid ends the step at the walk's last
+    /// gap; its tangential motion stays the half drifts'.
+    fn sweep_in_substeps(
+        &mut self,
+        p: &Particles,
+        inv_mass: &[f64],
+        sweep: &mut FrictionSweep,
+        noise: PairNoise,
+        part: SweepPart,
+        substeps: usize,
+    ) -> [[f64; 3]; 2] {
+        let (h, step_dt) = (part.dt() / substeps as f64, part.step_dt);
+        let mut on_walls = [[0.0; 3]; 2];
+        let mut last = std::mem::take(&mut self.last);
+        let mut travelled = std::mem::take(&mut self.travelled);
+        let mut bounced = std::mem::take(&mut self.bounced);
+        if part.index == 0 {
+            last.clear();
+            travelled.clear();
+            bounced.clear();
+        }
+        if part.index == 0 {
+            self.find_walkers(p);
+        }
+        let mut shifts = std::mem::take(&mut self.shifts);
+        shifts.clear();
+        for (k, &(_, lub, n, gap, distance, side)) in self.walkers.iter().enumerate() {
+            let i = self.walker_now[k];
+            let w = inv_mass[p.species[i] as usize];
+            let kt = 0.5 * lub.two_kt;
+            let v = sweep.velocity(i);
+            let mut u = n[0] * v[0] + n[1] * v[1];
+            let mut tangential = [0, 1, 2].map(|a| v[a] - u * n[a]);
+            if part.index == 0 {
+                travelled.push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], gap));
+            }
+            let mut xi = travelled[k].1;
+            let mut dp = 0.0;
+            for j in 0..substeps as u32 {
+                let friction = PairFriction {
+                    zeta: lub.friction(xi),
+                    kt,
+                };
+                let g = noise.gaussian(p.id[i], WALL_KEY - 2 - 2 * j);
+                let g2 = noise.gaussian(p.id[i], WALL_KEY - 3 - 2 * j);
+                let (d, u_new) = friction.ou_step(u, w, h, g, g2);
+                dp += (u_new - u) / w;
+                xi += d;
+                u = u_new;
+                if xi < 0.0 {
+                    xi = -xi;
+                    let mass = 1.0 / w;
+                    let impulse = [0, 1, 2].map(|a| 2.0 * mass * (tangential[a] + u * n[a]));
+                    bounced.push((i as u32, side, impulse));
+                    u = -u;
+                    tangential = tangential.map(|t| -t);
+                }
+            }
+            travelled[k].1 = xi;
+            if part.is_last() {
+                // The half drifts move the colloid by ½Δt·(u₀ + u′) along the normal; the walk by ξ − ξ₀.
+                let shift = xi - gap - 0.5 * step_dt * (travelled[k].0 + u);
+                shifts.push((i as u32, n.map(|na| shift * na)));
+            }
+            let fv = n.map(|na| dp * na / step_dt);
+            for a in 0..3 {
+                on_walls[side][a] -= fv[a];
+            }
+            sweep.set_velocity(i, [0, 1, 2].map(|a| tangential[a] + u * n[a]));
+            if part.index == 0 {
+                last.push((i as u32, fv, n.map(|na| na * distance)));
+            } else {
+                for a in 0..3 {
+                    last[k].1[a] += fv[a];
+                }
+            }
+        }
+        self.shifts = shifts;
+        self.travelled = travelled;
+        self.bounced = bounced;
+        self.last = last;
+        on_walls
+    }
+
+    /// The bounce-backs inside the last step's wall substeps: particle index, wall side and the momentum given
+    /// to that wall (2·m·v, as [`BounceBack::apply`] books it).
+    pub fn bounced(&self) -> &[(u32, usize, [f64; 3])] {
+        &self.bounced
     }
 
     /// The position corrections of the last sweep with `exact_drift` (particle index, displacement), to be added

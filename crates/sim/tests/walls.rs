@@ -159,7 +159,7 @@ fn a_particle_driven_into_a_planar_wall_is_mirrored_and_reversed() {
     p.push(1, 0, [5.0, 11.01, 1.0], [0.0, 3.0, 0.0]);
     let mut counts = vec![0];
     let mut impulse = [[0.0; 3]; 2];
-    b.apply(&mut p, 0.01, &mut counts, &mut impulse);
+    b.apply(&mut p, 0.01, &mut counts, &mut impulse, &[]);
     assert_eq!(counts, [2]);
     // 2·m·v of each: m = 2, v = (2, −5, 1) into the lower wall and (0, 3, 0) into the upper one.
     assert_eq!(impulse, [[8.0, -20.0, 4.0], [0.0, 12.0, 0.0]]);
@@ -306,20 +306,22 @@ fn bounce_backs_past_the_limit_stop_the_run_naming_the_species() {
     );
 }
 
-/// BAOAB's exact wall drift moves the colloids in the gap once more inside the step, after the sweep, and the
-/// lubrication sweeps update the colloid–wall pairs several times: with either the colloids must still never end
+/// BAOAB's exact wall drift moves the colloids in the gap once more inside the step, after the sweep (with wall
+/// substeps, bouncing them inside it), and the lubrication sweeps update the colloid–wall pairs several times:
+/// with any of them the colloids must still never end
 /// a step inside a wall, the run must be the same bits for 1 and 2 threads and across a restart, and the option
 /// must change the trajectory (colloids do reach the gap: the body force drives them down).
 #[test]
 fn the_wall_options_of_baoab_keep_colloids_out_and_are_reproducible() {
     use plugflow_sim::integrator::{Integrator, SplittingOrder};
     let base = colloid_channel("sinusoid");
-    let with = |exact_wall_drift, lubrication_sweeps| Scene {
+    let with = |exact_wall_drift, lubrication_sweeps, wall_substeps| Scene {
         integrator: Integrator::Shardlow {
             colloid_substeps: 1,
             order: SplittingOrder::Baoab,
             exact_wall_drift,
             lubrication_sweeps,
+            wall_substeps,
         },
         ..base.clone()
     };
@@ -358,11 +360,123 @@ fn the_wall_options_of_baoab_keep_colloids_out_and_are_reproducible() {
             e.state_sha256()
         })
     };
-    let plain = run(&with(false, 1), 2, None);
-    for s in [with(true, 1), with(false, 4), with(true, 4)] {
+    let plain = run(&with(false, 1, 1), 2, None);
+    for s in [
+        with(true, 1, 1),
+        with(false, 4, 1),
+        with(true, 4, 1),
+        with(true, 2, 6),
+    ] {
         let one = run(&s, 1, None);
         assert_eq!(one, run(&s, 2, None), "1 and 2 threads");
         assert_eq!(one, run(&s, 2, Some(steps / 2 + 1)), "restart");
         assert_ne!(one, plain, "the option changes nothing");
     }
+}
+
+/// An ideal gas of colloids between two planar walls, with nothing but their lubrication against the surfaces
+/// (which alone thermalises their normal velocity) and the bounce-back: a friction with its noise and no
+/// conservative force (the one solvent point and its DPD pair only give the scene the neighbour list it must
+/// have, and the sparse wall points, which nothing here touches, the walls). In equilibrium the density across the gap is then uniform and the normal velocity Maxwellian whatever
+/// ζ(ξ) is, so each colloid meets a wall 2·√(kT/2πm)/W times per unit time, W the width its centre can take.
+/// Returns that rate and its standard error over 20 blocks, for BAOAB's exact wall drift at `dt` with
+/// `wall_substeps`, over `time` after 20 τ.
+fn ideal_gas_bounce_rate(dt: f64, wall_substeps: u32, time: f64) -> (f64, f64) {
+    let text = format!(
+        r#"
+seed = 5
+kT = 1.0
+[box]
+lengths = [18.0, 7.0, 18.0]
+[run]
+dt = {dt}
+steps = 1
+[integrator]
+kind = "shardlow"
+order = "baoab"
+exact_wall_drift = true
+wall_substeps = {wall_substeps}
+[[species]]
+name = "colloid"
+radius = 1.25
+mass = 24.54
+count = 80
+[[species]]
+name = "wall"
+mass = 1.0
+number_density = 0.3
+[[pairs]]
+kind = "lubrication"
+species = ["colloid", "wall"]
+viscosity = 0.957
+[[species]]
+name = "fluid"
+mass = 1.0
+count = 1
+[[pairs]]
+kind = "dpd"
+species = ["fluid", "fluid"]
+a = 25.0
+gamma = 4.5
+[walls]
+species = "wall"
+topology = "planar"
+amplitude = 0.0
+structure_steps = 50
+"#
+    );
+    let s = Scene::from_toml(&text, "ideal-gas.toml".as_ref(), &[]).expect("scene");
+    let colloid = s
+        .species
+        .iter()
+        .position(|sp| sp.radius > 0.0)
+        .expect("colloids");
+    let mut e = Engine::new(&s).expect("engine");
+    for _ in 0..(20.0 / dt) as u64 {
+        e.step();
+    }
+    let blocks = 20;
+    let per_block = (time / dt / blocks as f64) as u64;
+    let rates: Vec<f64> = (0..blocks)
+        .map(|_| {
+            let before = e.bounce_backs()[colloid];
+            for _ in 0..per_block {
+                e.step();
+            }
+            (e.bounce_backs()[colloid] - before) as f64 / (80.0 * per_block as f64 * dt)
+        })
+        .collect();
+    let m = rates.iter().sum::<f64>() / blocks as f64;
+    let var = rates.iter().map(|r| (r - m).powi(2)).sum::<f64>() / (blocks * (blocks - 1)) as f64;
+    (m, var.sqrt())
+}
+
+/// Quantity: the ideal gas's wall-collision rate per colloid at Δt = 0.03 (γΔt = 3.4 at the ξ_min cap).
+/// Reference: 2·√(kT/2πm)/W, exact for the continuous dynamics. Tolerance: 3 standard errors of the run (±4 %,
+/// 2 000 τ; the rate is super-Poissonian, fast colloids keep their speed between the gaps). The wall substeps
+/// (12 per step: Δt/12 = 0.0025, the suspension study's reference step) must meet it; the single exact flow
+/// must not (measured +41 ± 7 %), or the test could not tell the two apart.
+#[test]
+fn wall_substeps_meet_the_wall_as_often_as_the_continuous_dynamics() {
+    let w = 7.0 - 2.0 - 2.5;
+    let exact = 2.0 * (1.0 / (2.0 * std::f64::consts::PI * 24.54)).sqrt() / w;
+    let check = |ws: u32| {
+        let (rate, err) = ideal_gas_bounce_rate(0.03, ws, 2000.0);
+        eprintln!(
+            "substeps {ws}: {rate:.4} ± {err:.4} per colloid and τ ({:+.1} ± {:.1} % of {exact:.4})",
+            100.0 * (rate / exact - 1.0),
+            100.0 * err / exact
+        );
+        (rate - exact) / err
+    };
+    let walked = check(12);
+    assert!(
+        walked.abs() < 3.0,
+        "wall substeps: {walked:.1} σ from the exact rate"
+    );
+    let single = check(1);
+    assert!(
+        single > 3.0,
+        "one exact flow per step: only {single:.1} σ above the exact rate"
+    );
 }

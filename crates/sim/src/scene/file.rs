@@ -223,6 +223,12 @@ pub enum IntegratorSection {
         /// plain sweep.
         #[serde(default = "default_lubrication_sweeps")]
         lubrication_sweeps: u32,
+        /// With `exact_wall_drift`: each colloid near the wall follows its motion along the normal in this many
+        /// substeps per lubrication sweep, its wall friction taken at each substep's gap and the bounce-back
+        /// applied inside them, so that it meets the wall as often as at Δt/n (docs/model.md); 1 is one exact
+        /// flow per sweep.
+        #[serde(default = "default_lubrication_sweeps")]
+        wall_substeps: u32,
     },
 }
 

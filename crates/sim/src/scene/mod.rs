@@ -260,11 +260,18 @@ impl Scene {
                 order,
                 exact_wall_drift,
                 lubrication_sweeps,
+                wall_substeps,
             } => {
                 if exact_wall_drift && order != SplittingOrder::Baoab {
                     return Err(c.bad(
                         "integrator.exact_wall_drift",
                         "goes with order = \"baoab\" only (the S1 order has no drift around its sweep)".into(),
+                    ));
+                }
+                if wall_substeps > 1 && !exact_wall_drift {
+                    return Err(c.bad(
+                        "integrator.wall_substeps",
+                        "goes with exact_wall_drift = true only (the substeps are those of the exact drift)".into(),
                     ));
                 }
                 if colloid_substeps > 1 && order == SplittingOrder::Baoab {
@@ -276,6 +283,7 @@ impl Scene {
                 for (key, n) in [
                     ("integrator.colloid_substeps", colloid_substeps),
                     ("integrator.lubrication_sweeps", lubrication_sweeps),
+                    ("integrator.wall_substeps", wall_substeps),
                 ] {
                     if !(1..=MAX_SUBSTEPS).contains(&n) {
                         return Err(c.bad(key, format!("must lie in [1, {MAX_SUBSTEPS}], got {n}")));
@@ -286,6 +294,7 @@ impl Scene {
                     order,
                     exact_wall_drift,
                     lubrication_sweeps: lubrication_sweeps as usize,
+                    wall_substeps: wall_substeps as usize,
                 }
             }
         };
