@@ -108,6 +108,8 @@ struct Tables {
     fluid: Vec<Row>,
     suspension: Vec<Row>,
     equilibrium: Vec<Row>,
+    /// The suspension's integrators timed side by side (`timestep.sh cost`).
+    cost: Vec<Row>,
     lammps: Vec<(String, f64, f64, f64)>,
 }
 
@@ -116,6 +118,7 @@ fn tables() -> Option<Tables> {
     let fluid = read_csv(&dir.join("fluid.csv")).ok()?;
     let suspension = read_csv(&dir.join("suspension.csv")).unwrap_or_default();
     let equilibrium = read_csv(&dir.join("equilibrium.csv")).unwrap_or_default();
+    let cost = read_csv(&dir.join("cost.csv")).unwrap_or_default();
     let mut lammps = Vec::new();
     for (file, name) in [
         ("lammps-fluid.json", "LAMMPS fix nve"),
@@ -141,6 +144,7 @@ fn tables() -> Option<Tables> {
         fluid,
         suspension,
         equilibrium,
+        cost,
         lammps,
     })
 }
@@ -148,7 +152,7 @@ fn tables() -> Option<Tables> {
 /// The input files of the figures (none when the study's tables are not there).
 pub fn inputs() -> Vec<std::path::PathBuf> {
     let dir = Path::new(TIMESTEP);
-    ["fluid.csv", "suspension.csv", "equilibrium.csv"]
+    ["fluid.csv", "suspension.csv", "equilibrium.csv", "cost.csv"]
         .iter()
         .map(|f| dir.join(f))
         .filter(|p| p.is_file())
@@ -423,7 +427,8 @@ pub fn sections() -> Vec<Section> {
                      walls (the region table): where the φ = 0.60 packing presses against a surface, chains of stiff \
                      lubrication pairs reach the wall, which one pair-by-pair sweep resolves poorly, and BAOAB's drift \
                      moves a colloid in the wall gap too far; `-lubN` sweeps the lubrication pairs N times over Δt/N, \
-                     `-ou` moves the colloid in the gap by the exact flow of its wall friction (docs/model.md)."
+                     `-ou` moves the colloid in the gap by the exact flow of its wall friction, and `-wsN` follows it \
+                     there in N substeps per sweep, with the friction and the bounce-back at each (docs/model.md)."
                 ),
                 format!(
                     "Cheapest Δt per integrator with the paired plug velocity within {:.0} % and both species' kT within \
@@ -455,11 +460,43 @@ pub fn sections() -> Vec<Section> {
                     header: ["integrator", "Δt"].iter().map(|s| s.to_string()).chain(PHASES.iter().map(|s| s.replace('_', " "))).chain(["total CPU".to_string(), "colloid bounce-backs / τ".to_string()]).collect(),
                     rows: phases,
                 },
-            ],
+            ]
+            .into_iter()
+            .chain((!t.cost.is_empty()).then(|| cost_table(&t.cost)))
+            .collect(),
             figures: Vec::new(),
         });
     }
     out
+}
+
+/// The suspension's integrators timed side by side (`timestep.sh cost`): the CPU seconds per τ that the cost at
+/// equal error compares, free of the days between the study's runs.
+fn cost_table(cost: &[Row]) -> Table {
+    let rows = cost
+        .iter()
+        .map(|r| {
+            let mut row = vec![r["integrator"].clone(), r["dt"].clone()];
+            row.push(r.get("rounds").cloned().unwrap_or_default());
+            row.push(format!(
+                "{} ({}–{})",
+                f(num(r, "cpu_seconds_per_tau"), 3),
+                f(num(r, "cpu_min"), 3),
+                f(num(r, "cpu_max"), 3)
+            ));
+            row.extend(PHASES.iter().map(|p| f(num(r, &format!("seconds_{p}")), 3)));
+            row
+        })
+        .collect();
+    Table {
+        caption: "Timed side by side (pipelines/studies/timestep.sh cost; data/timestep/cost.csv): CPU seconds per τ, mean (range) over the rounds, two runs at a time from the same start, and the engine's seconds per τ by phase".into(),
+        header: ["integrator", "Δt", "rounds", "CPU s / τ"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain(PHASES.iter().map(|s| s.replace('_', " ")))
+            .collect(),
+        rows,
+    }
 }
 
 /// Per integrator, one series per (label, key) of the paired differences (%) against Δt (solid, dashed, then

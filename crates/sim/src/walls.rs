@@ -247,6 +247,30 @@ pub struct WallLubrication {
     walker_now: Vec<usize>,
 }
 
+/// Books contact `k`'s mean force `fv` over one sweep part: its reaction on the wall, and its record for the
+/// stress (particle `i`, `r` from the surface point to the centre), summed over the parts. The positions, and with
+/// them the contacts and their order, are those of part 0.
+fn book(
+    last: &mut Vec<(u32, [f64; 3], [f64; 3])>,
+    on_wall: &mut [f64; 3],
+    part: SweepPart,
+    k: usize,
+    i: usize,
+    fv: [f64; 3],
+    r: [f64; 3],
+) {
+    for a in 0..3 {
+        on_wall[a] -= fv[a];
+    }
+    if part.index == 0 {
+        last.push((i as u32, fv, r));
+    } else {
+        for a in 0..3 {
+            last[k].1[a] += fv[a];
+        }
+    }
+}
+
 /// How the splitting's sweep moves a colloid in the wall gap along the normal (BAOAB).
 ///
 /// `HalfDrifts`: not at all; the half drifts around the sweep move it. Where γΔt ≫ 1 (γΔt = 3.6 at the ξ_min cap
@@ -416,20 +440,19 @@ impl WallLubrication {
                     shifts.push((i as u32, n.map(|na| shift * na)));
                 }
             }
-            let fv = n.map(|na| dp * na / step_dt);
             for a in 0..3 {
                 v[a] += dp * w * n[a];
-                on_walls[side][a] -= fv[a];
             }
             sweep.set_velocity(i, v);
-            if part.index == 0 {
-                last.push((i as u32, fv, n.map(|na| na * distance)));
-            } else {
-                // The positions, and with them the contacts and their order, are those of part 0.
-                for a in 0..3 {
-                    last[k].1[a] += fv[a];
-                }
-            }
+            book(
+                &mut last,
+                &mut on_walls[side],
+                part,
+                k,
+                i,
+                n.map(|na| dp * na / step_dt),
+                n.map(|na| na * distance),
+            );
         }
         self.shifts = shifts;
         self.travelled = travelled;
@@ -457,7 +480,8 @@ impl WallLubrication {
         self.walker_indices = indices;
     }
 
-    /// The walkers' indices in the particles' present order, in the order of `walkers`.
+    /// The walkers' indices in the particles' present order, in the order of `walkers` (a walker not found near
+    /// the wall any more is dropped from both).
     fn find_walkers(&mut self, p: &Particles) {
         let mut now = std::mem::take(&mut self.walker_now);
         now.clear();
@@ -478,7 +502,13 @@ impl WallLubrication {
                 now[k] = i;
             }
         }
-        debug_assert!(now.iter().all(|&i| i != usize::MAX), "a walker was lost");
+        // Only a step that has already blown up moves a walker out of that margin: it is then left to the drifts.
+        let mut k = 0;
+        self.walkers.retain(|_| {
+            k += 1;
+            now[k - 1] != usize::MAX
+        });
+        now.retain(|&i| i != usize::MAX);
         self.walker_now = now;
     }
 
@@ -555,18 +585,16 @@ impl WallLubrication {
                 let shift = xi - gap - 0.5 * step_dt * (travelled[k].0 + u);
                 shifts.push((i as u32, n.map(|na| shift * na)));
             }
-            let fv = n.map(|na| dp * na / step_dt);
-            for a in 0..3 {
-                on_walls[side][a] -= fv[a];
-            }
             sweep.set_velocity(i, [0, 1, 2].map(|a| tangential[a] + u * n[a]));
-            if part.index == 0 {
-                last.push((i as u32, fv, n.map(|na| na * distance)));
-            } else {
-                for a in 0..3 {
-                    last[k].1[a] += fv[a];
-                }
-            }
+            book(
+                &mut last,
+                &mut on_walls[side],
+                part,
+                k,
+                i,
+                n.map(|na| dp * na / step_dt),
+                n.map(|na| na * distance),
+            );
         }
         self.shifts = shifts;
         self.travelled = travelled;
