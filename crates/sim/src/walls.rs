@@ -277,11 +277,11 @@ fn book(
 /// for Δt = 0.03) drift–friction–drift makes a fresh thermal velocity every step and moves the colloid by it, a
 /// diffusion kT·Δt/(2m) instead of kT/ζ, so the colloids cross the capped gap and reach the bounce-back too often.
 /// `Exact`: the exact Ornstein–Uhlenbeck flow of position and velocity under the midpoint's friction. It still
-/// meets the wall too often: a 1-D model (a free body of the colloid's mass against the wall at kT = 1, which
-/// must hit it ρ(0)·√(kT/2πm) times per unit time) does 23 % more bounce-backs at Δt = 0.03 than at 0.0025,
-/// because ζ(ξ) changes tenfold across the gap within one flow and the surface is tested only at the step's
-/// ends. `Substeps(n)`: the flow in n substeps per sweep, ζ and the surface at each (the model: within 1 % of
-/// Δt = 0.0025 at Δt = 0.03 with 12; docs/validation.md).
+/// meets the wall too often, because ζ(ξ) changes tenfold across the gap within one flow and the surface is
+/// tested only at the step's ends, after a first half drift that may already have bounced the colloid: an ideal
+/// colloid gas between planar walls, which must hit them 2·√(kT/2πm)/W times per colloid and unit time, does so
+/// 41.5 ± 6.7 % more often at Δt = 0.03 (`crates/sim/tests/walls.rs`). `Substeps(n)`: the flow in n substeps
+/// per sweep, ζ and the surface at each, from the step's start (the same gas: −1.6 ± 4.8 % with 12).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum WallDrift {
     HalfDrifts,
@@ -289,7 +289,7 @@ pub enum WallDrift {
     Substeps(usize),
 }
 
-/// How far beyond its activation gap (r_c) a colloid at the step's midpoint is still walked by
+/// How far beyond its activation gap (r_c) a colloid where the step begins is still walked by
 /// [`WallDrift::Substeps`]: it can then enter the gap within the step (it moves ≈ 0.006 per step at Δt = 0.03)
 /// only from inside the walk.
 pub const SUBSTEP_REACH: f64 = 0.25;
@@ -541,14 +541,13 @@ impl WallLubrication {
             last.clear();
             travelled.clear();
             bounced.clear();
-        }
-        if part.index == 0 {
             self.find_walkers(p);
         }
         let mut shifts = std::mem::take(&mut self.shifts);
         shifts.clear();
-        for (k, &(_, lub, n, gap, distance, side)) in self.walkers.iter().enumerate() {
-            let i = self.walker_now[k];
+        for (k, (&(_, lub, n, gap, distance, side), &i)) in
+            self.walkers.iter().zip(&self.walker_now).enumerate()
+        {
             let w = inv_mass[p.species[i] as usize];
             let kt = 0.5 * lub.two_kt;
             let v = sweep.velocity(i);
