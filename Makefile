@@ -118,6 +118,7 @@ bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMP
 	pipelines/bench/fluid-vs-lammps.sh
 	pipelines/bench/recording.sh
 	pipelines/bench/suspension.sh
+	pipelines/bench/against-commit.sh
 	pipelines/bench/analysis.sh
 	pipelines/bench/scaling.sh
 	pipelines/bench/ceiling.sh

@@ -15,6 +15,7 @@
 
 use rayon::prelude::*;
 
+use crate::neighbor::{Reach, Row, compact_within_reach};
 use crate::{AXES, CellGrid, GeometryError, PairSlots, Particles, SimBox};
 
 #[derive(Clone, Debug)]
@@ -104,6 +105,17 @@ impl ExtendedLists {
         &self.radius
     }
 
+    /// The species pairs (finite-size a, point b) that [`ExtendedLists::with_points`] can hold: those with
+    /// something in range between them.
+    pub fn point_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let n = self.radius.len();
+        (0..n * n)
+            .map(move |t| (t / n, t % n))
+            .filter(move |&(a, b)| {
+                self.radius[a] > 0.0 && self.radius[b] == 0.0 && self.range[a * n + b] > 0.0
+            })
+    }
+
     /// Finite-size particles (rows) with the point particles in their reach.
     pub fn with_points(&self) -> &PairSlots {
         &self.with_points
@@ -116,10 +128,26 @@ impl ExtendedLists {
 
     /// Builds both lists from `p`, wrapped and sorted by the point list's `grid`.
     pub(crate) fn build(&mut self, p: &Particles, grid: &CellGrid, shifts: &[[f64; 3]; 27]) {
-        let species = self.radius.len();
         let finite: Vec<u32> = (0..p.len() as u32)
             .filter(|&i| self.radius[p.species[i as usize] as usize] > 0.0)
             .collect();
+        let rows = self.rows_with_points(p, grid, shifts, &finite);
+        self.with_points.set_rows(p.len(), &rows);
+        let rows = self.rows_between(p, &finite);
+        self.between.set_rows(p.len(), &rows);
+    }
+
+    /// The rows of [`ExtendedLists::with_points`]: for each finite-size particle (`finite`, in increasing index),
+    /// the point particles within its reach, found through the point list's `grid`.
+    #[inline(never)]
+    fn rows_with_points(
+        &self,
+        p: &Particles,
+        grid: &CellGrid,
+        shifts: &[[f64; 3]; 27],
+        finite: &[u32],
+    ) -> Vec<Row> {
+        let species = self.radius.len();
         let [x, y, z] = &p.pos;
         let pair_reach2 = |si: u16, sj: u16| {
             let r = self.range[si as usize * species + sj as usize];
@@ -150,7 +178,13 @@ impl ExtendedLists {
                 }
             })
             .collect();
-        let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
+        // With at most 8 species, each particle's species as one bit: the compaction's role mask then leaves
+        // out, in its vector test, the candidates a colloid does not reach at its longest reach (the colloids
+        // themselves, which sit in the same grid, and wall points without colloid–wall DPD), so that no second
+        // pass over the kept ones is needed where every species reached is reached that far.
+        let bits: Option<Vec<u8>> =
+            (species <= 8).then(|| p.species.iter().map(|&s| 1u8 << s).collect());
+        let rows: Vec<Row> = finite
             .par_iter()
             .with_min_len(16)
             .map(|&i| {
@@ -182,7 +216,9 @@ impl ExtendedLists {
                 let reach = reach_of(si);
                 let reach2 = reach * reach;
                 let to_point2 = &to_point2[si as usize * species..(si as usize + 1) * species];
-                let mut row = Vec::new();
+                // The stencil as stretches of consecutive particles (one per z interval of a column and image
+                // shift), each with its image code.
+                let mut stretches: Vec<(std::ops::Range<usize>, u8)> = Vec::with_capacity(64);
                 for dx in -stencil[0]..=stencil[0] {
                     let gx = gap(0, dx).max(0.0).powi(2);
                     let (cx, sx) = wrap(0, dx);
@@ -192,13 +228,15 @@ impl ExtendedLists {
                             continue;
                         }
                         let (cy, sy) = wrap(1, dy);
-                        // The z cells within reach form one interval of dz (the gap grows with |dz|), which is
-                        // one to three stretches of consecutive cells, one per image shift.
-                        let within = |dz: isize| gy + gap(2, dz).max(0.0).powi(2) < reach2;
-                        let Some(lo) = (-stencil[2]..=stencil[2]).find(|&dz| within(dz)) else {
-                            continue;
-                        };
-                        let hi = (lo..=stencil[2]).rev().find(|&dz| within(dz)).unwrap_or(lo);
+                        // The z cells within reach form one interval of dz, the gap growing with |dz|: solved
+                        // for its ends (dz·w − inside < s above, inside + (−dz − 1)·w < s below, with s the reach
+                        // left after x and y), widened by a rounding's margin, as cells visited in excess only
+                        // add candidates the distance test drops. One to three stretches of consecutive cells,
+                        // one per image shift.
+                        let (left, w, iz) = ((reach2 - gy).sqrt(), widths[2], inside[2]);
+                        let hi = (((left + iz) / w + 1e-9).floor() as isize).min(stencil[2]);
+                        let lo =
+                            (-(((left - iz) / w + 1.0 + 1e-9).floor() as isize)).max(-stencil[2]);
                         let mut dz = lo;
                         while dz <= hi {
                             let (first, sz) = wrap(2, dz);
@@ -208,39 +246,88 @@ impl ExtendedLists {
                             }
                             let last = wrap(2, end).0;
                             let code = (sx * 9 + sy * 3 + sz) as u8;
-                            let sh = shifts[code as usize];
                             let range = grid.span_members(
                                 grid.index([cx, cy, first]),
                                 grid.index([cx, cy, last]),
                             );
-                            let start = range.start;
-                            let (xr, yr, zr, sr) = (
-                                &x[range.clone()],
-                                &y[range.clone()],
-                                &z[range.clone()],
-                                &p.species[range],
-                            );
-                            for (t, (((xj, yj), zj), &sj)) in
-                                xr.iter().zip(yr).zip(zr).zip(sr).enumerate()
-                            {
-                                let d2 = (r[0] - xj + sh[0]).powi(2)
-                                    + (r[1] - yj + sh[1]).powi(2)
-                                    + (r[2] - zj + sh[2]).powi(2);
-                                if d2 < to_point2[sj as usize] {
-                                    row.push(((start + t) as u32, code));
-                                }
+                            if !range.is_empty() {
+                                stretches.push((range, code));
                             }
                             dz = end + 1;
                         }
                     }
                 }
-                // Slot order by neighbour index, for the gather's memory access.
-                row.sort_unstable();
-                (i, row)
+                // The stretches are disjoint ranges of the sorted particles: taken in order of their first index,
+                // their compacted candidates come out in increasing neighbour index (the slot order the gather's
+                // memory access wants) with no sort of the slots.
+                stretches.sort_unstable_by_key(|(range, _)| range.start);
+                let candidates: usize = stretches.iter().map(|(range, _)| range.len()).sum();
+                // Room for every candidate plus the 3 a block of four may write past the last kept.
+                let (mut nbrs, mut codes) = (vec![0u32; candidates + 3], vec![0u8; candidates + 3]);
+                // The species this colloid reaches as far as its longest reach. Where every species it reaches
+                // is reached that far (the paper's scenes: the solvent alone, or solvent and wall points), the
+                // compaction's role test leaves out the rest (the colloids themselves, which sit in the same
+                // grid, and wall points without colloid–wall DPD); otherwise the candidates all pass and a second
+                // pass tests each at its own species' reach.
+                let farthest = (0..species)
+                    .filter(|&sj| to_point2[sj] == reach2)
+                    .fold(0u8, |m, sj| m | 1u8.wrapping_shl(sj as u32));
+                let nearer = (0..species).any(|sj| to_point2[sj] > 0.0 && to_point2[sj] != reach2);
+                let bits = bits.as_ref().filter(|_| !nearer);
+                let mut found = 0;
+                for (range, code) in stretches {
+                    let sh = shifts[code as usize];
+                    let at = [r[0] + sh[0], r[1] + sh[1], r[2] + sh[2]];
+                    let run = [&x[range.clone()], &y[range.clone()], &z[range.clone()]];
+                    let mask = bits.map(|b| (&b[range.clone()], !farthest));
+                    let reach = Reach {
+                        reach2,
+                        first: range.start as u32,
+                        code,
+                    };
+                    found =
+                        compact_within_reach(at, run, mask, reach, (&mut nbrs, &mut codes), found);
+                }
+                nbrs.truncate(found);
+                codes.truncate(found);
+                // The second pass: each candidate at its own species' reach, those reached not at all dropped.
+                if bits.is_none() {
+                    let mut kept = 0;
+                    for k in 0..nbrs.len() {
+                        let (j, code) = (nbrs[k] as usize, codes[k]);
+                        let own = to_point2[p.species[j] as usize];
+                        let keep = own == reach2 || {
+                            let sh = shifts[code as usize];
+                            let d = [0, 1, 2].map(|a| (r[a] + sh[a]) - [x, y, z][a][j]);
+                            (d[0] * d[0] + d[1] * d[1]) + d[2] * d[2] < own
+                        };
+                        nbrs[kept] = nbrs[k];
+                        codes[kept] = code;
+                        kept += keep as usize;
+                    }
+                    nbrs.truncate(kept);
+                    codes.truncate(kept);
+                }
+                (i, nbrs, codes)
             })
             .collect();
-        self.with_points.set_rows(p.len(), &rows);
+        rows
+    }
 
+    /// The rows of [`ExtendedLists::between`]: for each finite-size particle, the finite-size ones after it within
+    /// reach, under the minimum image.
+    #[inline(never)]
+    fn rows_between(&self, p: &Particles, finite: &[u32]) -> Vec<Row> {
+        let species = self.radius.len();
+        let [x, y, z] = &p.pos;
+        let pair_reach2 = |si: u16, sj: u16| {
+            let r = self.range[si as usize * species + sj as usize];
+            if r > 0.0 {
+                (r + self.skin).powi(2)
+            } else {
+                -1.0
+            }
+        };
         // Colloid pairs: the colloids binned into cells at least their longest pair reach wide, each colloid
         // tested against the colloids after it (in storage order) in its own and the 26 neighbouring cells.
         let l = self.lengths;
@@ -253,28 +340,29 @@ impl ExtendedLists {
         };
         let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
         let flat = |c: [usize; 3]| (c[0] * n[1] + c[1]) * n[2] + c[2];
-        for &i in &finite {
+        for &i in finite {
             buckets[flat(cell_of(i as usize))].push(i);
         }
-        let rows: Vec<(u32, Vec<(u32, u8)>)> = finite
+        let rows: Vec<Row> = finite
             .par_iter()
             .with_min_len(16)
             .map(|&i| {
                 let iu = i as usize;
                 let si = p.species[iu];
                 let c = cell_of(iu);
+                // The cells c − 1, c, c + 1 along each axis (periodic), each once: an axis of fewer than three
+                // cells has fewer distinct neighbours.
+                let near: [Vec<usize>; 3] = std::array::from_fn(|a| {
+                    let mut v: Vec<usize> = (0..3).map(|d| (c[a] + n[a] + d - 1) % n[a]).collect();
+                    v.sort_unstable();
+                    v.dedup();
+                    v
+                });
                 let mut cells: Vec<usize> = Vec::with_capacity(27);
-                for dx in -1isize..=1 {
-                    for dy in -1isize..=1 {
-                        for dz in -1isize..=1 {
-                            let d = [dx, dy, dz];
-                            let k = flat(std::array::from_fn(|a| {
-                                (c[a] as isize + d[a]).rem_euclid(n[a] as isize) as usize
-                            }));
-                            // Fewer than three cells along an axis visit one cell more than once.
-                            if !cells.contains(&k) {
-                                cells.push(k);
-                            }
+                for &cx in &near[0] {
+                    for &cy in &near[1] {
+                        for &cz in &near[2] {
+                            cells.push(flat([cx, cy, cz]));
                         }
                     }
                 }
@@ -304,9 +392,10 @@ impl ExtendedLists {
                     }
                 }
                 row.sort_unstable();
-                (i, row)
+                let (nbrs, codes) = row.into_iter().unzip();
+                (i, nbrs, codes)
             })
             .collect();
-        self.between.set_rows(p.len(), &rows);
+        rows
     }
 }

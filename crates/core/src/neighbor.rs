@@ -143,14 +143,20 @@ impl NeighborList {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin;
-        // A maximum is exact whatever the reduction order, so this parallel test is deterministic.
-        (0..p.len()).into_par_iter().with_min_len(4096).any(|i| {
-            let mut d2 = 0.0;
-            for a in 0..3 {
-                let d = p.pos[a][i] - self.reference[a][i];
-                d2 += d * d;
+        const CHUNK: usize = 4096;
+        let n = p.len();
+        // Whether any particle is past the limit does not depend on the order of the test, so this parallel one
+        // is deterministic. Each chunk is tested whole (no early exit inside it), a loop the compiler vectorises.
+        (0..n.div_ceil(CHUNK)).into_par_iter().any(|c| {
+            let r = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let [x, y, z] = [0, 1, 2].map(|a| &p.pos[a][r.clone()]);
+            let [rx, ry, rz] = [0, 1, 2].map(|a| &self.reference[a][r.clone()]);
+            let mut past = false;
+            for k in 0..x.len() {
+                let (dx, dy, dz) = (x[k] - rx[k], y[k] - ry[k], z[k] - rz[k]);
+                past |= dx * dx + dy * dy + dz * dz > limit;
             }
-            d2 > limit
+            past
         })
     }
 
@@ -307,13 +313,16 @@ impl NeighborList {
     }
 }
 
+/// One row of a list as [`PairSlots::set_rows`] takes it: the particle, its neighbours and their image codes.
+pub(crate) type Row = (u32, Vec<u32>, Vec<u8>);
+
 /// What a run's candidates are tested against and written with: the squared reach, the sorted index of the run's
 /// first particle, the run's image code.
 #[derive(Clone, Copy)]
-struct Reach {
-    reach2: f64,
-    first: u32,
-    code: u8,
+pub(crate) struct Reach {
+    pub(crate) reach2: f64,
+    pub(crate) first: u32,
+    pub(crate) code: u8,
 }
 
 /// Appends to `out.0` (from `found` on) the index `first + t` of every candidate t of a run whose squared distance
@@ -323,7 +332,7 @@ struct Reach {
 /// (about a quarter, so a branch would be mispredicted constantly). Both outputs must hold `found` + the run's
 /// length + 3 entries: a block of four writes four.
 #[inline(always)]
-fn compact_within_reach(
+pub(crate) fn compact_within_reach(
     at: [f64; 3],
     run: [&[f64]; 3],
     mask: Option<(&[u8], u8)>,
@@ -444,23 +453,26 @@ impl PairSlots {
         }
     }
 
-    /// Replaces the pairs by `rows` for `n` particles: (i, its neighbours with image codes), in increasing i;
+    /// Replaces the pairs by `rows` for `n` particles: (i, its neighbours, their image codes), in increasing i;
     /// rows not given are empty.
-    pub(crate) fn set_rows(&mut self, n: usize, rows: &[(u32, Vec<(u32, u8)>)]) {
+    pub(crate) fn set_rows(&mut self, n: usize, rows: &[Row]) {
+        let slots: usize = rows.iter().map(|(_, nbrs, _)| nbrs.len()).sum();
         self.start.clear();
         self.start.resize(n + 1, 0);
         self.neighbors.clear();
         self.shift_code.clear();
         self.slot_row.clear();
+        self.neighbors.reserve(slots);
+        self.shift_code.reserve(slots);
+        self.slot_row.reserve(slots);
         let mut next = 0;
         for i in 0..n {
             self.start[i] = self.neighbors.len() as u32;
-            if let Some((r, row)) = rows.get(next).filter(|(r, _)| *r as usize == i) {
-                for &(j, code) in row {
-                    self.neighbors.push(j);
-                    self.shift_code.push(code);
-                    self.slot_row.push(*r);
-                }
+            if let Some((r, nbrs, codes)) = rows.get(next).filter(|(r, ..)| *r as usize == i) {
+                debug_assert_eq!(nbrs.len(), codes.len());
+                self.neighbors.extend_from_slice(nbrs);
+                self.shift_code.extend_from_slice(codes);
+                self.slot_row.resize(self.neighbors.len(), *r);
                 next += 1;
             }
         }

@@ -248,6 +248,74 @@ fn colloids_are_paired_by_their_own_lists_at_their_own_ranges() {
     }
 }
 
+/// The colloid–point list with point species at different reaches: species 0 and 2 reached at R + r_c, species 3
+/// at a shorter 1.9 (so that every candidate is tested again at its own species' reach), species 4 not at all.
+/// Without species 3 the list takes the build's other path (the role mask alone); both must match the oracle,
+/// and each row must be in increasing neighbour index (the order the gather and the bits depend on).
+#[test]
+fn colloid_point_pairs_follow_each_point_species_reach() {
+    let simbox = SimBox::new([12.0, 11.0, 13.0]).unwrap();
+    let (cutoff, skin) = (1.0, 0.3);
+    // Species 1: colloids of R = 1.25.
+    let radius = vec![0.0, 1.25, 0.0, 0.0, 0.0];
+    for with_nearer in [true, false] {
+        let mut p = random_particles(&simbox, 2000, 33);
+        for i in 0..p.len() {
+            p.species[i] = match i % 10 {
+                0 => 1,
+                1 | 2 => 2,
+                3 if with_nearer => 3,
+                4 => 4,
+                _ => 0,
+            };
+        }
+        let n = radius.len();
+        let mut range = vec![0.0; n * n];
+        for (b, r) in [
+            (0, 2.25),
+            (2, 2.25),
+            (3, if with_nearer { 1.9 } else { 0.0 }),
+        ] {
+            range[n + b] = r;
+            range[b * n + 1] = r;
+        }
+        range[n + 1] = 3.5;
+        let ext = ExtendedLists::new(&simbox, radius.clone(), range.clone(), cutoff, skin).unwrap();
+        let mut list = NeighborList::new(&simbox, cutoff, skin)
+            .unwrap()
+            .with_extended(ext);
+        list.build(&simbox, &mut p);
+        let species: std::collections::HashMap<u32, u16> =
+            p.id.iter()
+                .copied()
+                .zip(p.species.iter().copied())
+                .collect();
+        let mut want = BTreeSet::new();
+        for (point, reach) in [(0u16, 2.25), (2, 2.25), (3, 1.9)] {
+            if point == 3 && !with_nearer {
+                continue;
+            }
+            want.extend(
+                brute_force(&simbox, &p, reach + skin)
+                    .into_iter()
+                    .filter(|(a, b)| {
+                        let (sa, sb) = (species[a], species[b]);
+                        (sa == 1 && sb == point) || (sb == 1 && sa == point)
+                    }),
+            );
+        }
+        let ext = list.extended().expect("extended lists");
+        assert_eq!(
+            slot_pairs(ext.with_points(), &simbox, &p),
+            want,
+            "colloid–point pairs at each species' reach (species 3 present: {with_nearer})"
+        );
+        for i in 0..p.len() {
+            assert!(ext.with_points().row(i).is_sorted(), "row {i} out of order");
+        }
+    }
+}
+
 #[test]
 fn a_box_too_small_for_the_colloid_range_is_refused() {
     // 3.5 + 0.3 must stay below half of every length, so that a pair has one image only.

@@ -2,14 +2,18 @@
 //! the pairs of finite-size particles (`ExtendedLists::between`).
 //!
 //! These pairs are few (about eight per colloid at φ = 0.60, against some thirty DPD pairs per fluid particle),
-//! so the kernel is a plain loop; its result is a [`SlotForces`] like the DPD kernel's, gathered and turned into
+//! so the kernel is a plain loop (over fixed chunks, in parallel); its result is a [`SlotForces`] like the DPD kernel's, gathered and turned into
 //! per-particle stress by the same code.
 
 use plugflow_core::{PairSlots, Particles};
+use rayon::prelude::*;
 
 use crate::friction::PairFriction;
 use crate::pair::{DoubleLayer, Lubrication};
 use crate::{PairNoise, SlotForces};
+
+/// Colloid pair slots per parallel task.
+const CHUNK: usize = 512;
 
 /// What acts between two species of finite size.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,22 +149,32 @@ pub fn compute_contacts(
     let rows = list.slot_rows();
     let (_, nbrs) = list.raw_rows();
     let (force, virial) = out.parts_mut();
-    for k in 0..list.pairs() {
-        let (i, j) = (rows[k] as usize, nbrs[k] as usize);
-        let d = list.separation(p, i, k);
-        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let f = match table.entry(p.species[i] as usize, p.species[j] as usize) {
-            Some(e) if r2 > 0.0 => {
-                let r = r2.sqrt();
-                let dot = (0..3).map(|a| d[a] * (vel[a][i] - vel[a][j])).sum::<f64>() / r;
-                let theta = noise.theta(p.id[i], p.id[j]) * inv_sqrt_dt;
-                e.evaluate(r, dot, theta) / r
+    let [fx, fy, fz] = force;
+    // Chunks of fixed size, each slot's result depending only on its own pair: the same bits on any thread count.
+    fx.par_chunks_mut(CHUNK)
+        .zip(fy.par_chunks_mut(CHUNK))
+        .zip(fz.par_chunks_mut(CHUNK))
+        .zip(virial.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(c, (((fx, fy), fz), w))| {
+            for local in 0..fx.len() {
+                let k = c * CHUNK + local;
+                let (i, j) = (rows[k] as usize, nbrs[k] as usize);
+                let d = list.separation(p, i, k);
+                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                let f = match table.entry(p.species[i] as usize, p.species[j] as usize) {
+                    Some(e) if r2 > 0.0 => {
+                        let r = r2.sqrt();
+                        let dot = (0..3).map(|a| d[a] * (vel[a][i] - vel[a][j])).sum::<f64>() / r;
+                        let theta = noise.theta(p.id[i], p.id[j]) * inv_sqrt_dt;
+                        e.evaluate(r, dot, theta) / r
+                    }
+                    _ => 0.0,
+                };
+                fx[local] = f * d[0];
+                fy[local] = f * d[1];
+                fz[local] = f * d[2];
+                w[local] = f * r2;
             }
-            _ => 0.0,
-        };
-        for a in 0..3 {
-            force[a][k] = f * d[a];
-        }
-        virial[k] = f * r2;
-    }
+        });
 }

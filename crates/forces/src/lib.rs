@@ -24,5 +24,5 @@ mod pairwise;
 mod table;
 
 pub use noise::PairNoise;
-pub use pairwise::{Gather, PairForces, SlotForces, stress_components};
+pub use pairwise::{Gather, Kernel, PairForces, SlotForces, stress_components};
 pub use table::{PairEntry, PairTable};

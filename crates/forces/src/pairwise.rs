@@ -69,68 +69,108 @@ impl PairForces {
         noise: PairNoise,
         inv_sqrt_dt: f64,
     ) {
+        pack(&mut self.packed, p, vel);
+        let (out, packed) = (&mut self.out, &self.packed);
         match table.single_entry() {
             // One species, so one possible pair (the fluid-only scenes): the parameters are loop constants.
-            Some(entry) => self.compute_with(None, list, p, vel, noise, inv_sqrt_dt, |_| entry),
-            None => self.compute_with(Some(table), list, p, vel, noise, inv_sqrt_dt, |t| {
+            Some(entry) => compute_slots(out, None, list, packed, noise, inv_sqrt_dt, |_| entry),
+            None => compute_slots(out, Some(table), list, packed, noise, inv_sqrt_dt, |t| {
                 table.entry_of_type(t)
             }),
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    /// `typed` is the table when pairs differ by species, so that the first pass records each slot's pair type.
-    fn compute_with(
+    /// [`PairForces::compute`] over another list of the same particles, with the packed copy of them that
+    /// `packed_by`'s last `compute` made (so the positions and velocities must not have changed since). With
+    /// [`Kernel::OneType`], for a list whose every slot is a pair of that one entry (the colloid–point list of a
+    /// scene where colloids meet one point species), the parameters are loop constants instead of a lookup per
+    /// slot; the bits are those of `compute` with a table holding that entry for those pairs.
+    pub fn compute_like(
         &mut self,
-        typed: Option<&PairTable>,
+        kernel: Kernel,
         list: &PairSlots,
-        p: &Particles,
-        vel: &[Vec<f64>; 3],
+        packed_by: &PairForces,
         noise: PairNoise,
         inv_sqrt_dt: f64,
-        params: impl Fn(u32) -> PairEntry + Sync,
     ) {
-        self.out.resize(list.pairs());
-        let (starts, nbrs) = list.raw_rows();
-        let rows = list.slot_rows();
-        let codes = list.shift_codes();
-        self.packed.resize(p.len(), Packed::default());
-        self.packed
-            .par_chunks_mut(ROW_CHUNK)
-            .enumerate()
-            .for_each(|(c, out)| {
-                for (local, q) in out.iter_mut().enumerate() {
-                    let i = c * ROW_CHUNK + local;
-                    *q = Packed {
-                        x: [p.pos[0][i], p.pos[1][i], p.pos[2][i]],
-                        v: [vel[0][i], vel[1][i], vel[2][i]],
-                        id: p.id[i],
-                        species: p.species[i],
-                    };
-                }
-            });
-        let packed = &self.packed;
-        let [fx, fy, fz] = &mut self.out.force;
-        fx.par_chunks_mut(SLOT_CHUNK)
-            .zip(fy.par_chunks_mut(SLOT_CHUNK))
-            .zip(fz.par_chunks_mut(SLOT_CHUNK))
-            .zip(self.out.virial.par_chunks_mut(SLOT_CHUNK))
-            .enumerate()
-            .for_each(|(c, (((fx, fy), fz), w))| {
-                let range = c * SLOT_CHUNK..c * SLOT_CHUNK + fx.len();
-                SCRATCH.with_borrow_mut(|g| {
-                    let slots = ChunkSlots {
-                        starts,
-                        base: range.start,
-                        rows: &rows[range.clone()],
-                        nbrs: &nbrs[range.clone()],
-                        codes: &codes[range],
-                    };
-                    g.gather(typed, list.shift_table(), packed, &slots);
-                    evaluate(g, noise, inv_sqrt_dt, &params, fx, fy, fz, w);
-                });
-            });
+        let (out, packed) = (&mut self.out, &packed_by.packed);
+        match kernel {
+            Kernel::OneType(entry) => {
+                compute_slots(out, None, list, packed, noise, inv_sqrt_dt, |_| entry)
+            }
+            Kernel::Table(table) => {
+                compute_slots(out, Some(table), list, packed, noise, inv_sqrt_dt, |t| {
+                    table.entry_of_type(t)
+                })
+            }
+        }
     }
+}
+
+/// How [`PairForces::compute_like`] finds each slot's parameters.
+#[derive(Clone, Copy, Debug)]
+pub enum Kernel<'a> {
+    /// Looked up per slot by the pair's species.
+    Table(&'a PairTable),
+    /// The same for every slot.
+    OneType(PairEntry),
+}
+
+/// The particles' positions, velocities (the ones the dissipative force sees), ids and species into one record each.
+fn pack(packed: &mut Vec<Packed>, p: &Particles, vel: &[Vec<f64>; 3]) {
+    packed.resize(p.len(), Packed::default());
+    packed
+        .par_chunks_mut(ROW_CHUNK)
+        .enumerate()
+        .for_each(|(c, out)| {
+            for (local, q) in out.iter_mut().enumerate() {
+                let i = c * ROW_CHUNK + local;
+                *q = Packed {
+                    x: [p.pos[0][i], p.pos[1][i], p.pos[2][i]],
+                    v: [vel[0][i], vel[1][i], vel[2][i]],
+                    id: p.id[i],
+                    species: p.species[i],
+                };
+            }
+        });
+}
+
+/// Every slot's force and virial into `out`, from the packed particles. `typed` is the table when pairs differ
+/// by species, so that the first pass records each slot's pair type.
+#[allow(clippy::too_many_arguments)]
+fn compute_slots(
+    out: &mut SlotForces,
+    typed: Option<&PairTable>,
+    list: &PairSlots,
+    packed: &[Packed],
+    noise: PairNoise,
+    inv_sqrt_dt: f64,
+    params: impl Fn(u32) -> PairEntry + Sync,
+) {
+    out.resize(list.pairs());
+    let (starts, nbrs) = list.raw_rows();
+    let rows = list.slot_rows();
+    let codes = list.shift_codes();
+    let [fx, fy, fz] = &mut out.force;
+    fx.par_chunks_mut(SLOT_CHUNK)
+        .zip(fy.par_chunks_mut(SLOT_CHUNK))
+        .zip(fz.par_chunks_mut(SLOT_CHUNK))
+        .zip(out.virial.par_chunks_mut(SLOT_CHUNK))
+        .enumerate()
+        .for_each(|(c, (((fx, fy), fz), w))| {
+            let range = c * SLOT_CHUNK..c * SLOT_CHUNK + fx.len();
+            SCRATCH.with_borrow_mut(|g| {
+                let slots = ChunkSlots {
+                    starts,
+                    base: range.start,
+                    rows: &rows[range.clone()],
+                    nbrs: &nbrs[range.clone()],
+                    codes: &codes[range],
+                };
+                g.gather(typed, list.shift_table(), packed, &slots);
+                evaluate(g, noise, inv_sqrt_dt, &params, fx, fy, fz, w);
+            });
+        });
 }
 
 impl SlotForces {
@@ -200,16 +240,20 @@ impl SlotForces {
                     let i = c * ROW_CHUNK + local;
                     let mut f = [0.0; 3];
                     let r = list.row_range(i);
-                    for ((x, y), z) in sx[r.clone()].iter().zip(&sy[r.clone()]).zip(&sz[r]) {
-                        f[0] += x;
-                        f[1] += y;
-                        f[2] += z;
-                    }
-                    for &k in list.incoming(i) {
-                        let k = k as usize;
-                        assert!(k < slots);
-                        // SAFETY: k < slots, the length of all three slot arrays (checked above).
-                        unsafe {
+                    assert!(r.end <= slots);
+                    // SAFETY: the row's slots end within the slot arrays (asserted; all three have the list's
+                    // length, checked above), and the transposed index holds only slots of the list (PairSlots
+                    // builds it from its own rows). Indexed loads without per-slot checks: the gather is a plain
+                    // load and add per slot, and the checks and iterator adapters were a fifth of its instructions.
+                    unsafe {
+                        for k in r {
+                            f[0] += sx.get_unchecked(k);
+                            f[1] += sy.get_unchecked(k);
+                            f[2] += sz.get_unchecked(k);
+                        }
+                        for &k in list.incoming(i) {
+                            let k = k as usize;
+                            debug_assert!(k < slots);
                             f[0] -= sx.get_unchecked(k);
                             f[1] -= sy.get_unchecked(k);
                             f[2] -= sz.get_unchecked(k);

@@ -1,7 +1,7 @@
 use plugflow_core::{NeighborList, Particles, SimBox};
 use plugflow_forces::contact::{ContactTable, compute_contacts};
 use plugflow_forces::friction::{FrictionSweep, Noise, SweepPart};
-use plugflow_forces::{Gather, PairForces, PairNoise, PairTable, SlotForces};
+use plugflow_forces::{Gather, Kernel, PairEntry, PairForces, PairNoise, PairTable, SlotForces};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
@@ -122,6 +122,19 @@ impl Splitting {
     fn virial(&self) -> f64 {
         self.dpd.virial() + self.colloid_point.virial() + self.contact.virial()
     }
+}
+
+/// The one DPD entry of `table` that all of `pairs` (species pairs) share, if they do and each has one: then a
+/// list of those pairs can be computed with constant parameters.
+fn one_entry(
+    table: &PairTable,
+    mut pairs: impl Iterator<Item = (usize, usize)>,
+) -> Option<PairEntry> {
+    let (a, b) = pairs.next()?;
+    let first = table.entry(a, b)?;
+    pairs
+        .all(|(a, b)| table.entry(a, b) == Some(first))
+        .then_some(first)
 }
 
 /// The colloid–colloid forces at the particles' current positions into `fast` (the substeps' fast force), over
@@ -813,11 +826,14 @@ impl Engine {
             inv_sqrt_dt,
         );
         if let Some(ext) = self.list.extended() {
-            self.colloid_point_forces.compute(
-                &self.pairs,
+            let kernel = match one_entry(&self.pairs, ext.point_pairs()) {
+                Some(entry) => Kernel::OneType(entry),
+                None => Kernel::Table(&self.pairs),
+            };
+            self.colloid_point_forces.compute_like(
+                kernel,
                 ext.with_points(),
-                &self.particles,
-                predicted,
+                &self.pair_forces,
                 noise,
                 inv_sqrt_dt,
             );
@@ -833,6 +849,8 @@ impl Engine {
         }
         self.timers.pair_forces += clock.lap();
         let force = &mut self.particles.force;
+        // One pass per list: measured, one fused pass over the three lists was slower (its instructions fewer,
+        // but three lists' slot arrays read at once per particle instead of one list's streamed).
         self.pair_forces
             .result()
             .gather(&self.list, force, Gather::Overwrite);

@@ -111,8 +111,30 @@ pub struct RunSummary {
     pub state_sha256: String,
     pub neighbor_builds: u64,
     pub neighbor_pairs_per_particle: f64,
+    /// Pair slots of each list at the run's end: `points` (the point list above), `colloid_points` (colloid rows
+    /// with the point particles in their reach) and `colloids` (colloid pairs); the last two are 0 without colloids.
+    pub pair_slots: PairSlotCounts,
     /// Wall time per phase of the step over the whole run.
     pub phase_seconds: PhaseTimers,
+}
+
+/// How many pair slots each of the engine's lists holds (see [`RunSummary::pair_slots`]).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct PairSlotCounts {
+    pub points: usize,
+    pub colloid_points: usize,
+    pub colloids: usize,
+}
+
+impl PairSlotCounts {
+    fn of(list: &plugflow_core::NeighborList) -> Self {
+        let ext = list.extended();
+        Self {
+            points: list.pairs(),
+            colloid_points: ext.map_or(0, |e| e.with_points().pairs()),
+            colloids: ext.map_or(0, |e| e.between().pairs()),
+        }
+    }
 }
 
 /// One species' part in a run.
@@ -323,6 +345,7 @@ pub fn continue_run(
         state_sha256: engine.state_sha256(),
         neighbor_builds: engine.neighbor_list().builds() - builds_before,
         neighbor_pairs_per_particle: engine.neighbor_list().pairs() as f64 / n as f64,
+        pair_slots: PairSlotCounts::of(engine.neighbor_list()),
         phase_seconds: engine.timers(),
     })
 }
