@@ -137,6 +137,17 @@ impl ExtendedLists {
         self.between.set_rows(p.len(), &rows);
     }
 
+    /// The squared reach (range plus skin) of a pair of species si and sj, or −1 where nothing acts between them
+    /// (no distance is below it).
+    fn pair_reach2(&self, si: u16, sj: u16) -> f64 {
+        let r = self.range[si as usize * self.radius.len() + sj as usize];
+        if r > 0.0 {
+            (r + self.skin).powi(2)
+        } else {
+            -1.0
+        }
+    }
+
     /// The rows of [`ExtendedLists::with_points`]: for each finite-size particle (`finite`, in increasing index),
     /// the point particles within its reach, found through the point list's `grid`.
     #[inline(never)]
@@ -149,14 +160,6 @@ impl ExtendedLists {
     ) -> Vec<Row> {
         let species = self.radius.len();
         let [x, y, z] = &p.pos;
-        let pair_reach2 = |si: u16, sj: u16| {
-            let r = self.range[si as usize * species + sj as usize];
-            if r > 0.0 {
-                (r + self.skin).powi(2)
-            } else {
-                -1.0
-            }
-        };
         let dims = grid.dims().map(|d| d as isize);
         let stencil = self.stencil.map(|s| s as isize);
         let widths = grid.cell_widths();
@@ -174,7 +177,7 @@ impl ExtendedLists {
                 if self.radius[t % species] > 0.0 {
                     -1.0
                 } else {
-                    pair_reach2(t as u16 / species as u16, (t % species) as u16)
+                    self.pair_reach2(t as u16 / species as u16, (t % species) as u16)
                 }
             })
             .collect();
@@ -318,16 +321,7 @@ impl ExtendedLists {
     /// reach, under the minimum image.
     #[inline(never)]
     fn rows_between(&self, p: &Particles, finite: &[u32]) -> Vec<Row> {
-        let species = self.radius.len();
         let [x, y, z] = &p.pos;
-        let pair_reach2 = |si: u16, sj: u16| {
-            let r = self.range[si as usize * species + sj as usize];
-            if r > 0.0 {
-                (r + self.skin).powi(2)
-            } else {
-                -1.0
-            }
-        };
         // Colloid pairs: the colloids binned into cells at least their longest pair reach wide, each colloid
         // tested against the colloids after it (in storage order) in its own and the 26 neighbouring cells.
         let l = self.lengths;
@@ -386,7 +380,7 @@ impl ExtendedLists {
                             }
                             d2 += d * d;
                         }
-                        if d2 < pair_reach2(si, p.species[ju]) {
+                        if d2 < self.pair_reach2(si, p.species[ju]) {
                             row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
                         }
                     }

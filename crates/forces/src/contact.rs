@@ -2,8 +2,8 @@
 //! the pairs of finite-size particles (`ExtendedLists::between`).
 //!
 //! These pairs are few (about eight per colloid at φ = 0.60, against some thirty DPD pairs per fluid particle),
-//! so the kernel is a plain loop (over fixed chunks, in parallel); its result is a [`SlotForces`] like the DPD kernel's, gathered and turned into
-//! per-particle stress by the same code.
+//! so the kernel is a plain loop over fixed chunks, in parallel; its result is a [`SlotForces`] like the DPD
+//! kernel's, gathered and turned into per-particle stress by the same code.
 
 use plugflow_core::{PairSlots, Particles};
 use rayon::prelude::*;
