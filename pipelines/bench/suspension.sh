@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # `make bench`, third part: what colloids cost. The paper's densest suspension (suspension-60.toml: 528 colloids,
-# 7 777 solvent particles, 864 wall points) against the same walled channel holding solvent only
+# 8 641 solvent particles, 881 wall points) against the same walled channel holding solvent only
 # (channel-fluid.toml: 20 736 solvent particles), both at rest (no body force, so that the comparison is not about
 # the flow speed) and at Δt = 0.005, 2 threads, ROUNDS rounds in alternation, recording off. Reports particle-steps per second and the time per phase; writes
 # reports/bench/suspension.json.
