@@ -344,14 +344,7 @@ impl Engine {
                     ..
                 }
             ),
-            wall_drift: match (
-                scene.integrator.exact_wall_drift(),
-                scene.integrator.wall_substeps(),
-            ) {
-                (false, _) => WallDrift::HalfDrifts,
-                (true, 1) => WallDrift::Exact,
-                (true, n) => WallDrift::Substeps(n),
-            },
+            wall_drift: scene.integrator.wall_drift(),
             lubrication_sweeps: scene.integrator.lubrication_sweeps(),
             sweep_stress: Vec::new(),
             stress_requested: true,

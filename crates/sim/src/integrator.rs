@@ -17,6 +17,8 @@
 //! (DPD, colloid–solvent DPD, colloid–colloid and colloid–wall lubrication). The stiff frictions then no longer
 //! limit Δt; the conservative forces and the bounce-back do.
 
+use crate::walls::WallDrift;
+
 /// The integrators a scene can choose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Integrator {
@@ -63,22 +65,20 @@ impl Integrator {
         }
     }
 
-    /// The substeps of the exact wall drift per lubrication sweep (1: one flow per sweep, or no exact drift).
-    pub fn wall_substeps(&self) -> usize {
+    /// How the splitting's sweep moves the colloids in the wall gap along the normal: by the half drifts alone,
+    /// by the exact flow of their wall friction (`exact_wall_drift`), or by that flow in `wall_substeps`
+    /// substeps per sweep.
+    pub fn wall_drift(&self) -> WallDrift {
         match self {
-            Self::GrootWarren { .. } => 1,
-            Self::Shardlow { wall_substeps, .. } => *wall_substeps,
-        }
-    }
-
-    /// Whether the colloids in the wall gap move by the exact flow of their wall friction (BAOAB only).
-    pub fn exact_wall_drift(&self) -> bool {
-        matches!(
-            self,
             Self::Shardlow {
                 exact_wall_drift: true,
+                wall_substeps,
                 ..
-            }
-        )
+            } => match *wall_substeps {
+                1 => WallDrift::Exact,
+                n => WallDrift::Substeps(n),
+            },
+            _ => WallDrift::HalfDrifts,
+        }
     }
 }

@@ -227,17 +227,8 @@ pub struct WallLubrication {
     /// Per species, the lubrication of its particles against the surface, if declared.
     per_species: Vec<Option<Lubrication>>,
     radius: Vec<f64>,
-    /// The forces of the last [`WallLubrication::apply`]: particle index, force on it, and the vector from the
-    /// surface point to its centre (for the stress).
-    last: Vec<(u32, [f64; 3], [f64; 3])>,
-    /// The position corrections of the last [`WallLubrication::sweep`] with its exact drift: particle index and
-    /// displacement.
-    shifts: Vec<(u32, [f64; 3])>,
-    /// Per contact of the sweep's parts so far, with the exact drift: the normal velocity the step's first half
-    /// drift used and the exact displacement of the parts so far (with substeps: the walk's gap so far).
-    travelled: Vec<(f64, f64)>,
-    /// The bounce-backs inside the wall substeps of the last sweep.
-    bounced: Vec<(u32, usize, [f64; 3])>,
+    /// What the last force pass or sweep recorded (forces, shifts, the walk's state and bounce-backs).
+    books: SweepBooks,
     /// The colloids the wall substeps follow through this step, chosen where it began: id, lubrication,
     /// normal, gap, distance to the surface point and side (sorted by id); their indices then (sorted), for the
     /// first half drift; and their indices at the sweep, after the list build that may come between (which
@@ -247,26 +238,54 @@ pub struct WallLubrication {
     walker_now: Vec<usize>,
 }
 
-/// Books contact `k`'s mean force `fv` over one sweep part: its reaction on the wall, and its record for the
-/// stress (particle `i`, `r` from the surface point to the centre), summed over the parts. The positions, and with
-/// them the contacts and their order, are those of part 0.
-fn book(
-    last: &mut Vec<(u32, [f64; 3], [f64; 3])>,
-    on_wall: &mut [f64; 3],
-    part: SweepPart,
-    k: usize,
-    i: usize,
-    fv: [f64; 3],
-    r: [f64; 3],
-) {
-    for a in 0..3 {
-        on_wall[a] -= fv[a];
+/// What [`WallLubrication`]'s force pass and sweeps record, kept across the sweep parts of a step.
+#[derive(Clone, Debug, Default)]
+struct SweepBooks {
+    /// The forces of the last [`WallLubrication::apply`] or sweep: particle index, force on it (the mean over the
+    /// step's sweep parts), and the vector from the surface point to its centre (for the stress).
+    last: Vec<(u32, [f64; 3], [f64; 3])>,
+    /// The position corrections of the last [`WallLubrication::sweep`] with its exact drift: particle index and
+    /// displacement.
+    shifts: Vec<(u32, [f64; 3])>,
+    /// Per contact of the sweep's parts so far, with the exact drift: the normal velocity the step's first half
+    /// drift used and the exact displacement of the parts so far (with substeps: the walk's gap so far).
+    travelled: Vec<(f64, f64)>,
+    /// The bounce-backs inside the wall substeps of the last sweep.
+    bounced: Vec<(u32, usize, [f64; 3])>,
+}
+
+impl SweepBooks {
+    /// Before a sweep part: the step's records start afresh with its first part; the shifts are each part's own.
+    fn begin(&mut self, part: SweepPart) {
+        if part.index == 0 {
+            self.last.clear();
+            self.travelled.clear();
+            self.bounced.clear();
+        }
+        self.shifts.clear();
     }
-    if part.index == 0 {
-        last.push((i as u32, fv, r));
-    } else {
+
+    /// Books contact `k`'s mean force `fv` over one sweep part: its reaction on the wall, and its record for the
+    /// stress (particle `i`, `r` from the surface point to the centre), summed over the parts. The positions, and
+    /// with them the contacts and their order, are those of part 0.
+    fn book(
+        &mut self,
+        on_wall: &mut [f64; 3],
+        part: SweepPart,
+        k: usize,
+        i: usize,
+        fv: [f64; 3],
+        r: [f64; 3],
+    ) {
         for a in 0..3 {
-            last[k].1[a] += fv[a];
+            on_wall[a] -= fv[a];
+        }
+        if part.index == 0 {
+            self.last.push((i as u32, fv, r));
+        } else {
+            for a in 0..3 {
+                self.last[k].1[a] += fv[a];
+            }
         }
     }
 }
@@ -305,14 +324,20 @@ impl WallLubrication {
             channel,
             per_species,
             radius,
-            last: Vec::new(),
-            shifts: Vec::new(),
-            travelled: Vec::new(),
-            bounced: Vec::new(),
+            books: SweepBooks::default(),
             walkers: Vec::new(),
             walker_indices: Vec::new(),
             walker_now: Vec::new(),
         })
+    }
+
+    /// The lubrication of species `s` if a particle of it at height `y` may lie within its activation gap plus
+    /// `reach` of a surface (the band below the ridge tops, widened by its radius, the gap and `reach`): the cheap
+    /// test before the nearest surface point is searched.
+    fn near_wall(&self, s: usize, y: f64, reach: f64) -> Option<Lubrication> {
+        let (c, lub) = (&self.channel, self.per_species[s]?);
+        let margin = c.ridge_top() + self.radius[s] + lub.activation + reach;
+        (y <= margin || y >= c.ly - margin).then_some(lub)
     }
 
     /// Every colloid within the activation gap of the surface, plus `reach`: its index, its lubrication, the
@@ -327,13 +352,8 @@ impl WallLubrication {
         let c = &self.channel;
         (0..species.len()).filter_map(move |i| {
             let s = species[i] as usize;
-            let lub = self.per_species[s]?;
-            let radius = self.radius[s];
-            let (x, y) = (pos[0][i], pos[1][i]);
-            let margin = c.ridge_top() + radius + lub.activation + reach;
-            if y > margin && y < c.ly - margin {
-                return None;
-            }
+            let lub = self.near_wall(s, pos[1][i], reach)?;
+            let (radius, x, y) = (self.radius[s], pos[0][i], pos[1][i]);
             let near = c.nearest(x, y);
             let gap = near.distance - radius;
             if gap >= lub.activation + reach || near.distance <= 0.0 {
@@ -360,7 +380,7 @@ impl WallLubrication {
     ) -> [[f64; 3]; 2] {
         let vel = predicted.unwrap_or(&p.vel);
         let mut on_walls = [[0.0; 3]; 2];
-        let mut last = std::mem::take(&mut self.last);
+        let mut last = std::mem::take(&mut self.books.last);
         last.clear();
         for (i, lub, n, gap, distance, side) in self.contacts(&p.pos, &p.species, 0.0) {
             let theta = noise.theta(p.id[i], WALL_KEY) * inv_sqrt_dt;
@@ -372,7 +392,7 @@ impl WallLubrication {
             }
             last.push((i as u32, fv, n.map(|na| na * distance)));
         }
-        self.last = last;
+        self.books.last = last;
         on_walls
     }
 
@@ -403,14 +423,8 @@ impl WallLubrication {
         let exact_drift = drift == WallDrift::Exact;
         let (dt, step_dt) = (part.dt(), part.step_dt);
         let mut on_walls = [[0.0; 3]; 2];
-        let mut last = std::mem::take(&mut self.last);
-        let mut travelled = std::mem::take(&mut self.travelled);
-        if part.index == 0 {
-            last.clear();
-            travelled.clear();
-        }
-        let mut shifts = std::mem::take(&mut self.shifts);
-        shifts.clear();
+        let mut books = std::mem::take(&mut self.books);
+        books.begin(part);
         for (k, (i, lub, n, gap, distance, side)) in
             self.contacts(&p.pos, &p.species, 0.0).enumerate()
         {
@@ -430,22 +444,23 @@ impl WallLubrication {
                 let g2 = noise.gaussian(p.id[i], WALL_KEY - 1);
                 let (d, u_new) = friction.ou_step(u, w, dt, g, g2);
                 if part.index == 0 {
-                    travelled.push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], d));
+                    books
+                        .travelled
+                        .push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], d));
                 } else {
-                    travelled[k].1 += d;
+                    books.travelled[k].1 += d;
                 }
                 if part.is_last() && friction.zeta * w * dt > 0.0 {
-                    let (u0, sum) = travelled[k];
+                    let (u0, sum) = books.travelled[k];
                     let shift = sum - 0.5 * step_dt * (u0 + u_new);
-                    shifts.push((i as u32, n.map(|na| shift * na)));
+                    books.shifts.push((i as u32, n.map(|na| shift * na)));
                 }
             }
             for a in 0..3 {
                 v[a] += dp * w * n[a];
             }
             sweep.set_velocity(i, v);
-            book(
-                &mut last,
+            books.book(
                 &mut on_walls[side],
                 part,
                 k,
@@ -454,9 +469,7 @@ impl WallLubrication {
                 n.map(|na| na * distance),
             );
         }
-        self.shifts = shifts;
-        self.travelled = travelled;
-        self.last = last;
+        self.books = books;
         on_walls
     }
 
@@ -486,16 +499,12 @@ impl WallLubrication {
         let mut now = std::mem::take(&mut self.walker_now);
         now.clear();
         now.resize(self.walkers.len(), usize::MAX);
-        let c = &self.channel;
         for i in 0..p.len() {
-            let s = p.species[i] as usize;
-            let Some(lub) = self.per_species[s] else {
-                continue;
-            };
-            // A walker has moved less than a skin since it was chosen within this margin.
-            let margin = c.ridge_top() + self.radius[s] + lub.activation + SUBSTEP_REACH + 1.0;
-            let y = p.pos[1][i];
-            if y > margin && y < c.ly - margin {
+            // A walker has moved less than a skin since it was chosen within SUBSTEP_REACH of the gap.
+            if self
+                .near_wall(p.species[i] as usize, p.pos[1][i], SUBSTEP_REACH + 1.0)
+                .is_none()
+            {
                 continue;
             }
             if let Ok(k) = self.walkers.binary_search_by_key(&p.id[i], |w| w.0) {
@@ -534,17 +543,11 @@ impl WallLubrication {
     ) -> [[f64; 3]; 2] {
         let (h, step_dt) = (part.dt() / substeps as f64, part.step_dt);
         let mut on_walls = [[0.0; 3]; 2];
-        let mut last = std::mem::take(&mut self.last);
-        let mut travelled = std::mem::take(&mut self.travelled);
-        let mut bounced = std::mem::take(&mut self.bounced);
+        let mut books = std::mem::take(&mut self.books);
+        books.begin(part);
         if part.index == 0 {
-            last.clear();
-            travelled.clear();
-            bounced.clear();
             self.find_walkers(p);
         }
-        let mut shifts = std::mem::take(&mut self.shifts);
-        shifts.clear();
         for (k, (&(_, lub, n, gap, distance, side), &i)) in
             self.walkers.iter().zip(&self.walker_now).enumerate()
         {
@@ -554,9 +557,11 @@ impl WallLubrication {
             let mut u = n[0] * v[0] + n[1] * v[1];
             let mut tangential = [0, 1, 2].map(|a| v[a] - u * n[a]);
             if part.index == 0 {
-                travelled.push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], gap));
+                books
+                    .travelled
+                    .push((n[0] * p.vel[0][i] + n[1] * p.vel[1][i], gap));
             }
-            let mut xi = travelled[k].1;
+            let mut xi = books.travelled[k].1;
             let mut dp = 0.0;
             for j in 0..substeps as u32 {
                 let friction = PairFriction {
@@ -573,20 +578,19 @@ impl WallLubrication {
                     xi = -xi;
                     let mass = 1.0 / w;
                     let impulse = [0, 1, 2].map(|a| 2.0 * mass * (tangential[a] + u * n[a]));
-                    bounced.push((i as u32, side, impulse));
+                    books.bounced.push((i as u32, side, impulse));
                     u = -u;
                     tangential = tangential.map(|t| -t);
                 }
             }
-            travelled[k].1 = xi;
+            books.travelled[k].1 = xi;
             if part.is_last() {
                 // The half drifts move the colloid by ½Δt·(u₀ + u′) along the normal; the walk by ξ − ξ₀.
-                let shift = xi - gap - 0.5 * step_dt * (travelled[k].0 + u);
-                shifts.push((i as u32, n.map(|na| shift * na)));
+                let shift = xi - gap - 0.5 * step_dt * (books.travelled[k].0 + u);
+                books.shifts.push((i as u32, n.map(|na| shift * na)));
             }
             sweep.set_velocity(i, [0, 1, 2].map(|a| tangential[a] + u * n[a]));
-            book(
-                &mut last,
+            books.book(
                 &mut on_walls[side],
                 part,
                 k,
@@ -595,30 +599,27 @@ impl WallLubrication {
                 n.map(|na| na * distance),
             );
         }
-        self.shifts = shifts;
-        self.travelled = travelled;
-        self.bounced = bounced;
-        self.last = last;
+        self.books = books;
         on_walls
     }
 
     /// The bounce-backs inside the last step's wall substeps: particle index, wall side and the momentum given
     /// to that wall (2·m·v, as [`BounceBack::apply`] books it).
     pub fn bounced(&self) -> &[(u32, usize, [f64; 3])] {
-        &self.bounced
+        &self.books.bounced
     }
 
     /// The position corrections of the last sweep with `exact_drift` (particle index, displacement), to be added
     /// after it, before the second half drift.
     pub fn shifts(&self) -> &[(u32, [f64; 3])] {
-        &self.shifts
+        &self.books.shifts
     }
 
     /// Adds the configurational stress of the last forces to `out[i]`: −½·r^a·F^b with r from the surface point
     /// to the centre, the colloid's half of the pair (the wall's half, like that of the frozen points, is not
     /// recorded).
     pub fn add_stress(&self, out: &mut [[f64; 6]]) {
-        for &(i, f, r) in &self.last {
+        for &(i, f, r) in &self.books.last {
             for (a, w) in plugflow_forces::stress_components(r, f).iter().enumerate() {
                 out[i as usize][a] -= 0.5 * w;
             }
@@ -627,7 +628,8 @@ impl WallLubrication {
 
     /// Σ r·F of the last forces (their part of the virial).
     pub fn virial(&self) -> f64 {
-        self.last
+        self.books
+            .last
             .iter()
             .map(|(_, f, r)| f[0] * r[0] + f[1] * r[1] + f[2] * r[2])
             .sum()
