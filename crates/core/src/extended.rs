@@ -332,10 +332,24 @@ impl ExtendedLists {
                 (([x, y, z][a][k].rem_euclid(l[a]) / l[a] * n[a] as f64) as usize).min(n[a] - 1)
             })
         };
-        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
         let flat = |c: [usize; 3]| (c[0] * n[1] + c[1]) * n[2] + c[2];
-        for &i in finite {
-            buckets[flat(cell_of(i as usize))].push(i);
+        // The cells as one array in cell order, each cell's colloids in increasing index (`finite` is), with
+        // their positions beside them: a colloid's candidates after it are a tail of each cell, found by a
+        // binary search instead of a test per candidate.
+        let cells: Vec<usize> = finite.iter().map(|&i| flat(cell_of(i as usize))).collect();
+        let mut start = vec![0usize; n[0] * n[1] * n[2] + 1];
+        for &c in &cells {
+            start[c + 1] += 1;
+        }
+        for c in 0..start.len() - 1 {
+            start[c + 1] += start[c];
+        }
+        let mut next = start.clone();
+        let mut members = vec![(0u32, [0.0f64; 3]); finite.len()];
+        for (&i, &c) in finite.iter().zip(&cells) {
+            let iu = i as usize;
+            members[next[c]] = (i, [x[iu], y[iu], z[iu]]);
+            next[c] += 1;
         }
         let rows: Vec<Row> = finite
             .par_iter()
@@ -343,45 +357,47 @@ impl ExtendedLists {
             .map(|&i| {
                 let iu = i as usize;
                 let si = p.species[iu];
+                let at = [x[iu], y[iu], z[iu]];
                 let c = cell_of(iu);
                 // The cells c − 1, c, c + 1 along each axis (periodic), each once: an axis of fewer than three
                 // cells has fewer distinct neighbours.
-                let near: [Vec<usize>; 3] = std::array::from_fn(|a| {
-                    let mut v: Vec<usize> = (0..3).map(|d| (c[a] + n[a] + d - 1) % n[a]).collect();
-                    v.sort_unstable();
-                    v.dedup();
-                    v
-                });
-                let mut cells: Vec<usize> = Vec::with_capacity(27);
-                for &cx in &near[0] {
-                    for &cy in &near[1] {
-                        for &cz in &near[2] {
-                            cells.push(flat([cx, cy, cz]));
+                let near: [([usize; 3], usize); 3] = std::array::from_fn(|a| {
+                    let mut v = [0; 3];
+                    let mut len = 0;
+                    for d in 0..3 {
+                        let cell = (c[a] + n[a] + d - 1) % n[a];
+                        if !v[..len].contains(&cell) {
+                            v[len] = cell;
+                            len += 1;
                         }
                     }
-                }
+                    (v, len)
+                });
                 let mut row = Vec::new();
-                for &k in &cells {
-                    for &j in &buckets[k] {
-                        if j <= i {
-                            continue;
-                        }
-                        let ju = j as usize;
-                        let mut d2 = 0.0;
-                        let mut s = [1usize; 3];
-                        for (a, pos) in [x, y, z].into_iter().enumerate() {
-                            let mut d = pos[iu] - pos[ju];
-                            if d > 0.5 * l[a] {
-                                d -= l[a];
-                                s[a] = 0;
-                            } else if d < -0.5 * l[a] {
-                                d += l[a];
-                                s[a] = 2;
+                for &cx in &near[0].0[..near[0].1] {
+                    for &cy in &near[1].0[..near[1].1] {
+                        for &cz in &near[2].0[..near[2].1] {
+                            let k = flat([cx, cy, cz]);
+                            let cell = &members[start[k]..start[k + 1]];
+                            let after = cell.partition_point(|&(j, _)| j <= i);
+                            for &(j, pos) in &cell[after..] {
+                                let mut d2 = 0.0;
+                                let mut s = [1usize; 3];
+                                for a in 0..3 {
+                                    let mut d = at[a] - pos[a];
+                                    if d > 0.5 * l[a] {
+                                        d -= l[a];
+                                        s[a] = 0;
+                                    } else if d < -0.5 * l[a] {
+                                        d += l[a];
+                                        s[a] = 2;
+                                    }
+                                    d2 += d * d;
+                                }
+                                if d2 < self.pair_reach2(si, p.species[j as usize]) {
+                                    row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
+                                }
                             }
-                            d2 += d * d;
-                        }
-                        if d2 < self.pair_reach2(si, p.species[ju]) {
-                            row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
                         }
                     }
                 }

@@ -113,6 +113,17 @@ impl NeighborList {
         self.builds = 0;
     }
 
+    /// The species pairs (a, b) of `species` species that this list can hold: neither of finite size, not both
+    /// frozen.
+    pub fn point_pairs(&self, species: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let role = move |s: usize| self.roles.get(s).copied().unwrap_or(0);
+        (0..species * species)
+            .map(move |t| (t / species, t % species))
+            .filter(move |&(a, b)| {
+                (role(a) | role(b)) & EXTENDED == 0 && role(a) & role(b) & FROZEN == 0
+            })
+    }
+
     /// The lists of the finite-size particles, if the scene has any.
     pub fn extended(&self) -> Option<&ExtendedLists> {
         self.extended.as_ref()
@@ -499,6 +510,11 @@ impl PairSlots {
     #[inline]
     pub fn incoming(&self, j: usize) -> &[u32] {
         &self.incoming[self.incoming_start[j] as usize..self.incoming_start[j + 1] as usize]
+    }
+
+    /// The transposed index's offsets (length n + 1) and slots: `incoming(j)` is `slots[offsets[j]..offsets[j + 1]]`.
+    pub fn raw_incoming(&self) -> (&[u32], &[u32]) {
+        (&self.incoming_start, &self.incoming)
     }
 
     /// Row offsets (length n + 1) and neighbour indices, for kernels that walk the list in chunks.

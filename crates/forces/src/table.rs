@@ -11,6 +11,26 @@ pub struct PairEntry {
     pub range2: f64,
 }
 
+impl PairEntry {
+    /// `if second { b } else { a }`, field by field on the values: in a vectorised loop this is one blend per
+    /// parameter, where a select of the whole entry is compiled as a select of its address and a load per lane.
+    #[inline(always)]
+    pub fn select(second: bool, a: PairEntry, b: PairEntry) -> PairEntry {
+        let pick = |x: f64, y: f64| if second { y } else { x };
+        PairEntry {
+            dpd: Dpd {
+                a: pick(a.dpd.a, b.dpd.a),
+                gamma: pick(a.dpd.gamma, b.dpd.gamma),
+                sigma: pick(a.dpd.sigma, b.dpd.sigma),
+                cutoff: pick(a.dpd.cutoff, b.dpd.cutoff),
+                inv_cutoff: pick(a.dpd.inv_cutoff, b.dpd.inv_cutoff),
+            },
+            offset: pick(a.offset, b.offset),
+            range2: pick(a.range2, b.range2),
+        }
+    }
+}
+
 /// What undeclared species pairs get: no force, and a range no distance is below.
 const INERT: PairEntry = PairEntry {
     dpd: Dpd {
@@ -69,7 +89,13 @@ impl PairTable {
     /// table map to its last type rather than out of it, so that a lookup never needs a bounds check.
     #[inline(always)]
     pub fn pair_type(&self, a: u16, b: u16) -> u32 {
-        (a as u32 * self.species as u32 + b as u32).min(self.dense.len() as u32 - 1)
+        (a as u32 * self.species as u32 + b as u32).min(self.last_type())
+    }
+
+    /// The largest pair type, which [`PairTable::pair_type`] clamps to.
+    #[inline(always)]
+    pub(crate) fn last_type(&self) -> u32 {
+        self.dense.len() as u32 - 1
     }
 
     /// The entry of a pair type (from [`PairTable::pair_type`]); inert (zero force, never in range) where none is

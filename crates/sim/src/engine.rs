@@ -1,7 +1,7 @@
 use plugflow_core::{NeighborList, Particles, SimBox};
 use plugflow_forces::contact::{ContactTable, compute_contacts};
 use plugflow_forces::friction::{FrictionSweep, Noise, SweepPart};
-use plugflow_forces::{Gather, Kernel, PairEntry, PairForces, PairNoise, PairTable, SlotForces};
+use plugflow_forces::{Gather, Kernel, PairForces, PairNoise, PairTable, SlotForces};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
@@ -37,10 +37,13 @@ pub struct Engine {
     particles: Particles,
     species: Vec<Species>,
     inv_mass: Vec<f64>,
-    pairs: PairTable,
     contacts: ContactTable,
     list: NeighborList,
     pair_forces: PairForces,
+    /// How the point list's pass and the colloid–point list's find their parameters (chosen once, from the
+    /// species pairs each list can hold).
+    point_kernel: Kernel,
+    colloid_point_kernel: Kernel,
     /// DPD between colloids and points, over the extended list (unused without colloids).
     colloid_point_forces: PairForces,
     /// Double layer and lubrication between colloids.
@@ -122,19 +125,6 @@ impl Splitting {
     fn virial(&self) -> f64 {
         self.dpd.virial() + self.colloid_point.virial() + self.contact.virial()
     }
-}
-
-/// The one DPD entry of `table` that all of `pairs` (species pairs) share, if they do and each has one: then a
-/// list of those pairs can be computed with constant parameters.
-fn one_entry(
-    table: &PairTable,
-    mut pairs: impl Iterator<Item = (usize, usize)>,
-) -> Option<PairEntry> {
-    let (a, b) = pairs.next()?;
-    let first = table.entry(a, b)?;
-    pairs
-        .all(|(a, b)| table.entry(a, b) == Some(first))
-        .then_some(first)
 }
 
 /// The colloid–colloid forces at the particles' current positions into `fast` (the substeps' fast force), over
@@ -314,6 +304,11 @@ impl Engine {
             .filter(|&&s| !frozen[s as usize])
             .count();
         let (stress_classes, class_of_type) = scene.stress_classes();
+        let point_kernel = Kernel::for_pairs(&pairs, list.point_pairs(pairs.species()));
+        let colloid_point_kernel = match list.extended() {
+            Some(ext) => Kernel::for_pairs(&pairs, ext.point_pairs()),
+            None => Kernel::Table(pairs.clone()),
+        };
         let engine = Self {
             simbox: scene.simbox,
             // A frozen point has infinite mass: the integrator's loops leave it where it is, at rest.
@@ -323,10 +318,11 @@ impl Engine {
                 .map(|s| if s.frozen { 0.0 } else { 1.0 / s.mass })
                 .collect(),
             species: scene.species.clone(),
-            pairs,
             contacts,
             list,
             pair_forces: PairForces::new(),
+            point_kernel,
+            colloid_point_kernel,
             colloid_point_forces: PairForces::new(),
             contact_forces: SlotForces::default(),
             wall_lubrication,
@@ -810,8 +806,8 @@ impl Engine {
         } else {
             &self.particles.vel
         };
-        self.pair_forces.compute(
-            &self.pairs,
+        self.pair_forces.compute_with(
+            &self.point_kernel,
             &self.list,
             &self.particles,
             predicted,
@@ -819,12 +815,8 @@ impl Engine {
             inv_sqrt_dt,
         );
         if let Some(ext) = self.list.extended() {
-            let kernel = match one_entry(&self.pairs, ext.point_pairs()) {
-                Some(entry) => Kernel::OneType(entry),
-                None => Kernel::Table(&self.pairs),
-            };
             self.colloid_point_forces.compute_like(
-                kernel,
+                &self.colloid_point_kernel,
                 ext.with_points(),
                 &self.pair_forces,
                 noise,
