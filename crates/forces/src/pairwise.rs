@@ -814,7 +814,11 @@ mod tests {
                         + d[2] * (vel[2][i] - vel[2][j]);
                     let got = [g.dx[l], g.dy[l], g.dz[l], g.dot[l]].map(f64::to_bits);
                     assert_eq!(got, [d[0], d[1], d[2], dot].map(f64::to_bits), "slot {k}");
-                    assert_eq!(g.counter[l], PairNoise::counter(p.id[i], p.id[j]), "slot {k}");
+                    assert_eq!(
+                        g.counter[l],
+                        PairNoise::counter(p.id[i], p.id[j]),
+                        "slot {k}"
+                    );
                     if typed.is_some() {
                         let t = table.pair_type(p.species[i], p.species[j]);
                         assert_eq!(g.pair_type[l], t, "slot {k}");
