@@ -336,10 +336,10 @@ impl ExtendedLists {
         // The cells as one array in cell order, each cell's colloids in increasing index (`finite` is), with
         // their positions beside them: a colloid's candidates after it are a tail of each cell, found by a
         // binary search instead of a test per candidate.
-        let cells: Vec<usize> = finite.iter().map(|&i| flat(cell_of(i as usize))).collect();
+        let cells: Vec<[usize; 3]> = finite.iter().map(|&i| cell_of(i as usize)).collect();
         let mut start = vec![0usize; n[0] * n[1] * n[2] + 1];
         for &c in &cells {
-            start[c + 1] += 1;
+            start[flat(c) + 1] += 1;
         }
         for c in 0..start.len() - 1 {
             start[c + 1] += start[c];
@@ -347,18 +347,18 @@ impl ExtendedLists {
         let mut next = start.clone();
         let mut members = vec![(0u32, [0.0f64; 3]); finite.len()];
         for (&i, &c) in finite.iter().zip(&cells) {
-            let iu = i as usize;
+            let (iu, c) = (i as usize, flat(c));
             members[next[c]] = (i, [x[iu], y[iu], z[iu]]);
             next[c] += 1;
         }
         let rows: Vec<Row> = finite
             .par_iter()
+            .zip(cells.par_iter())
             .with_min_len(16)
-            .map(|&i| {
+            .map(|(&i, &c)| {
                 let iu = i as usize;
                 let si = p.species[iu];
                 let at = [x[iu], y[iu], z[iu]];
-                let c = cell_of(iu);
                 // The cells c − 1, c, c + 1 along each axis (periodic), each once: an axis of fewer than three
                 // cells has fewer distinct neighbours.
                 let near: [([usize; 3], usize); 3] = std::array::from_fn(|a| {
