@@ -148,6 +148,17 @@ pub fn compute_contacts(
     out.resize(list.pairs());
     let rows = list.slot_rows();
     let (_, nbrs) = list.raw_rows();
+    let species = table.species;
+    // Per species pair, the squared centre distance from which its force is zero: the list holds pairs up to
+    // range + skin, and those in the skin's shell are left at zero without their square root, exponential and
+    // noise. The margin (10⁻⁹ of the range) keeps every pair whose gap could round to below the range in the
+    // full evaluation, so what is skipped is what that would give as +0.0: beyond both reaches the double layer
+    // is +0.0 and the friction ±0.0, whose sum is +0.0.
+    let beyond2: Vec<f64> = table
+        .entries
+        .iter()
+        .map(|e| e.map_or(-1.0, |e| ((e.offset + e.reach()) * (1.0 + 1e-9)).powi(2)))
+        .collect();
     let (force, virial) = out.parts_mut();
     let [fx, fy, fz] = force;
     // Chunks of fixed size, each slot's result depending only on its own pair: the same bits on any thread count.
@@ -162,8 +173,9 @@ pub fn compute_contacts(
                 let (i, j) = (rows[k] as usize, nbrs[k] as usize);
                 let d = list.separation(p, i, k);
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                let f = match table.entry(p.species[i] as usize, p.species[j] as usize) {
-                    Some(e) if r2 > 0.0 => {
+                let t = p.species[i] as usize * species + p.species[j] as usize;
+                let f = match &table.entries[t] {
+                    Some(e) if r2 > 0.0 && r2 < beyond2[t] => {
                         let r = r2.sqrt();
                         let dot = (0..3).map(|a| d[a] * (vel[a][i] - vel[a][j])).sum::<f64>() / r;
                         let theta = noise.theta(p.id[i], p.id[j]) * inv_sqrt_dt;

@@ -109,7 +109,12 @@ fn colloids_repel_by_the_double_layer_and_lubricate_within_the_activation_gap() 
         (0.005, -0.2),
         (0.3, 0.5),
         (0.99, 0.1),
+        // Either side of the range (h_c = 1), and in the list's skin beyond it (the list reaches h_c + 0.3),
+        // where the kernel skips the evaluation: the force there must still be zero.
+        (1.0 - 1e-12, 0.1),
+        (1.0 + 1e-12, 0.1),
         (1.01, 0.1),
+        (1.25, 0.1),
         (-0.05, 0.0),
     ] {
         // Colloid 1 at +x moving at v, colloid 0 at rest: r̂·v_ij (r̂ from 1 to 0 is −x, v_01 = −v) = v.
