@@ -119,6 +119,7 @@ bench: $(BIN) ## particle-steps/s: standard fluid (1 and 2 threads, beside LAMMP
 	pipelines/bench/recording.sh
 	pipelines/bench/suspension.sh
 	pipelines/bench/against-commit.sh
+	pipelines/bench/against-commit.sh 4 1500 1 17edb26 side
 	pipelines/bench/analysis.sh
 	pipelines/bench/scaling.sh
 	pipelines/bench/ceiling.sh

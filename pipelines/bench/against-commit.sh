@@ -91,7 +91,8 @@ for r in $(seq 1 "$rounds"); do
     done
   done
 done
-report=$out/against-commit$([ "$mode" = side ] && echo -side).json
+report=$out/against-commit.json
+if [ "$mode" = side ]; then report=$out/against-commit-side.json; fi
 python3 - "$rows" "$report" "$rev" "$threads" "$mode" <<'PY'
 import json, statistics, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
