@@ -154,10 +154,8 @@ pub fn compute_contacts(
     // noise. The margin (10⁻⁹ of the range) keeps every pair whose gap could round to below the range in the
     // full evaluation, so what is skipped is what that would give as +0.0: beyond both reaches the double layer
     // is +0.0 and the friction ±0.0, whose sum is +0.0.
-    let beyond2: Vec<f64> = table
-        .entries
-        .iter()
-        .map(|e| e.map_or(-1.0, |e| ((e.offset + e.reach()) * (1.0 + 1e-9)).powi(2)))
+    let beyond2: Vec<f64> = (0..species * species)
+        .map(|t| (table.range(t / species, t % species) * (1.0 + 1e-9)).powi(2))
         .collect();
     let (force, virial) = out.parts_mut();
     let [fx, fy, fz] = force;
