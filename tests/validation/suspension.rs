@@ -36,7 +36,7 @@ fn both_species_of_an_equilibrium_suspension_hold_the_thermostat_temperature() {
 }
 
 /// Quantity: the diffusion coefficient D of a single colloid (R = 1.25) in the solvent (`colloid-diffusion.toml`,
-/// 12³ box, 1 000 τ), from its mean-square displacement over lags of 3–12 τ, past the velocity relaxation time
+/// 12³ box, 600 τ), from its mean-square displacement over lags of 3–12 τ, past the velocity relaxation time
 /// m/ζ ≈ 1 τ. (Several colloids would aggregate; see the scene.)
 ///
 /// Reference: Stokes–Einstein with the solvent viscosity measured by reverse Poiseuille flow (η = 0.86) and

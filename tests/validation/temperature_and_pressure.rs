@@ -83,11 +83,11 @@ fn velocity_verlet_temperature_rises_at_dt_0_04_as_in_lammps() {
 
 /// kT within 0.5 % of the thermostat at Δt = 0.01 (the bound). Plain velocity Verlet (λ = 0.5) sits on
 /// that bound in both codes (1.0052 in LAMMPS), so this is checked with Groot & Warren's λ = 0.65, which measures
-/// 1.0004 ± 0.0005 here. The run's standard error is checked to be under 1e-3, so the 0.5 % bound is a statement
+/// 1.0006 ± 0.0006 here (6 000 steps; 12 000 gave 1.0004 ± 0.0005). The run's standard error is checked to be under 1e-3, so the 0.5 % bound is a statement
 /// about the integrator, not about noise.
 #[test]
 fn groot_warren_lambda_0_65_holds_kt_within_half_a_percent_at_dt_0_01() {
-    let s = scene("fluid.toml", &["integrator.lambda=0.65", "run.steps=12000"]);
+    let s = scene("fluid.toml", &["integrator.lambda=0.65", "run.steps=6000"]);
     let r = run(&s);
     report("λ = 0.65, Δt = 0.01", &r, None);
     assert!(

@@ -59,6 +59,12 @@ pub enum GeometryError {
     BadCutoff(f64),
     #[error("neighbour skin must be non-negative and finite, got {0}")]
     BadSkin(f64),
+    #[error(
+        "neighbour prune skin must be positive and below the list's skin ({skin}), got {prune_skin}"
+    )]
+    BadPruneSkin { prune_skin: f64, skin: f64 },
+    #[error("neighbour prune horizon must be non-negative and finite, got {0}")]
+    BadPruneHorizon(f64),
 }
 
 /// Axis names, for messages.

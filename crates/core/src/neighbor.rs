@@ -34,6 +34,25 @@ pub struct NeighborList {
     /// `extended`, not here).
     roles: Vec<u8>,
     extended: Option<ExtendedLists>,
+    pruned: Option<Pruned>,
+}
+
+/// The inner list of a pruned [`NeighborList`]: the outer list's pairs closer than cutoff + b_i + b_j when it was
+/// pruned, in the outer list's order (see [`NeighborList::with_pruning`]).
+#[derive(Clone, Debug)]
+struct Pruned {
+    skin: f64,
+    slots: PairSlots,
+    reference: [Vec<f64>; 3],
+    prunes: u64,
+    /// Each particle's allowance at the last prune: a pair is kept if closer than cutoff + b_i + b_j, and the
+    /// list holds until some particle has moved further than its own b_i.
+    budget: Vec<f64>,
+    /// b_i = skin/2 + horizon·|v_i| (`skin` the prune skin; `horizon` a time).
+    horizon: f64,
+    /// Scratch: the positions and allowances as one record per particle, and the rows of each chunk.
+    positions: Vec<[f64; 4]>,
+    scratch: Vec<RowChunk>,
 }
 
 const FROZEN: u8 = 1;
@@ -57,8 +76,9 @@ pub struct PairSlots {
 impl std::ops::Deref for NeighborList {
     type Target = PairSlots;
 
+    /// The pairs the force passes walk: the inner list where the list is pruned, else the whole list.
     fn deref(&self) -> &PairSlots {
-        &self.slots
+        self.pruned.as_ref().map_or(&self.slots, |p| &p.slots)
     }
 }
 
@@ -85,7 +105,48 @@ impl NeighborList {
             builds: 0,
             roles: Vec::new(),
             extended: None,
+            pruned: None,
         })
+    }
+
+    /// Prunes the list: the force passes then walk an inner list taken from this one (at every build, and
+    /// again whenever a particle has used up its allowance). Each particle i gets the allowance
+    /// b_i = prune_skin/2 + horizon·|v_i| at a prune, the inner list keeps the pairs closer than
+    /// cutoff + b_i + b_j, and it holds until some particle has moved further than its own b_i: a pair within the
+    /// cutoff then was within cutoff + b_i + b_j at the prune. Allowances that grow with the speed let the slow
+    /// majority keep a thin skin while the fastest particles, which set the pace of a uniform skin, get room for
+    /// theirs (`horizon` is a time: about the interval between prunes).
+    ///
+    /// The forces keep every bit. A pair left out is beyond the cutoff until the next prune, where its force
+    /// would be zero, and the inner list keeps the outer one's order, so every sum over it adds the same nonzero
+    /// terms in the same order and skips only zeros (x + ±0.0 is x for every x but −0.0, and no sum that starts
+    /// at +0.0 is ever −0.0 in round-to-nearest). So the inner list may be taken at any time, with any
+    /// allowances (a restart takes it afresh). What it saves: the outer list must hold the motion of several
+    /// steps at the pace of the fastest particle (pairs within cutoff + skin, 2.2 times those within the cutoff
+    /// at a skin of 0.3), while a prune, a filter of the outer list without the cell search and sort, is cheap
+    /// enough to repeat every few steps.
+    pub fn with_pruning(mut self, prune_skin: f64, horizon: f64) -> Result<Self, GeometryError> {
+        if !(prune_skin.is_finite() && prune_skin > 0.0 && prune_skin < self.skin) {
+            return Err(GeometryError::BadPruneSkin {
+                prune_skin,
+                skin: self.skin,
+            });
+        }
+        if !(horizon.is_finite() && horizon >= 0.0) {
+            return Err(GeometryError::BadPruneHorizon(horizon));
+        }
+        self.pruned = Some(Pruned {
+            skin: prune_skin,
+            slots: self.slots.clone(),
+            reference: Default::default(),
+            prunes: 0,
+            budget: Vec::new(),
+            horizon,
+            positions: Vec::new(),
+            scratch: Vec::new(),
+        });
+        self.builds = 0;
+        Ok(self)
     }
 
     /// Leaves pairs of two particles of frozen species (`frozen[s]` for species `s`) out of the list: wall
@@ -148,27 +209,63 @@ impl NeighborList {
         &self.reference
     }
 
+    /// How many times the inner list has been taken from the outer one (builds included); 0 where the list is
+    /// not pruned.
+    pub fn prunes(&self) -> u64 {
+        self.pruned.as_ref().map_or(0, |p| p.prunes)
+    }
+
+    /// The whole list, pruned or not (the force passes see the inner one through `Deref`).
+    pub fn outer(&self) -> &PairSlots {
+        &self.slots
+    }
+
     /// True when some particle has moved more than half the skin since the last build (or there was none).
     pub fn needs_rebuild(&self, p: &Particles) -> bool {
-        if self.builds == 0 || self.reference[0].len() != p.len() {
-            return true;
-        }
-        let limit = 0.25 * self.skin * self.skin;
-        const CHUNK: usize = 4096;
-        let n = p.len();
-        // Whether any particle is past the limit does not depend on the order of the test, so this parallel one
-        // is deterministic. Each chunk is tested whole (no early exit inside it), a loop the compiler vectorises.
-        (0..n.div_ceil(CHUNK)).into_par_iter().any(|c| {
-            let r = c * CHUNK..((c + 1) * CHUNK).min(n);
-            let [x, y, z] = [0, 1, 2].map(|a| &p.pos[a][r.clone()]);
-            let [rx, ry, rz] = [0, 1, 2].map(|a| &self.reference[a][r.clone()]);
-            let mut past = false;
-            for k in 0..x.len() {
-                let (dx, dy, dz) = (x[k] - rx[k], y[k] - ry[k], z[k] - rz[k]);
-                past |= dx * dx + dy * dy + dz * dz > limit;
-            }
-            past
+        let limit2 = 0.25 * self.skin * self.skin;
+        self.builds == 0 || moved_past(p, &self.reference, |_| limit2)
+    }
+
+    /// True when the list is pruned and some particle has moved further than its allowance since the last prune.
+    pub fn needs_prune(&self, p: &Particles) -> bool {
+        self.pruned.as_ref().is_some_and(|q| {
+            q.budget.len() != p.len() || moved_past(p, &q.reference, |i| q.budget[i] * q.budget[i])
         })
+    }
+
+    /// Takes the inner list afresh from the outer one at the current positions (nothing where the list is not
+    /// pruned). Each chunk of rows filters its own part in parallel; the result does not depend on the split.
+    pub fn prune(&mut self, p: &Particles) {
+        let Some(pruned) = &mut self.pruned else {
+            return;
+        };
+        let outer = &self.slots;
+        let n = p.len();
+        // The positions one record per particle, so that a neighbour costs one cache line, not three.
+        let at = &mut pruned.positions;
+        at.resize(n, [0.0; 4]);
+        pruned.budget.resize(n, 0.0);
+        let (floor, horizon) = (0.5 * pruned.skin, pruned.horizon);
+        at.par_chunks_mut(BUILD_CHUNK)
+            .zip(pruned.budget.par_chunks_mut(BUILD_CHUNK))
+            .enumerate()
+            .for_each(|(c, (out, budget))| {
+                for (local, (r, b)) in out.iter_mut().zip(budget.iter_mut()).enumerate() {
+                    let i = c * BUILD_CHUNK + local;
+                    let v = [p.vel[0][i], p.vel[1][i], p.vel[2][i]];
+                    *b = floor + horizon * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    *r = [p.pos[0][i], p.pos[1][i], p.pos[2][i], *b];
+                }
+            });
+        let at = &pruned.positions[..];
+        let cutoff = self.cutoff;
+        pruned
+            .slots
+            .prune_from(outer, at, cutoff, &mut pruned.scratch);
+        for a in 0..3 {
+            pruned.reference[a].clone_from(&p.pos[a]);
+        }
+        pruned.prunes += 1;
     }
 
     /// Wraps the positions into the box, sorts `p` by cell and builds the rows, their image codes and the
@@ -202,8 +299,7 @@ impl NeighborList {
         let roles = &roles;
         let any_extended = roles.iter().any(|&r| r & EXTENDED != 0);
         let [x, y, z] = &p.pos;
-        #[allow(clippy::type_complexity)]
-        let rows: Vec<(Vec<u32>, Vec<u32>, Vec<u8>, Vec<u32>)> = (0..n)
+        let rows: Vec<RowChunk> = (0..n)
             .collect::<Vec<_>>()
             .par_chunks(BUILD_CHUNK)
             .map(|chunk| {
@@ -272,48 +368,15 @@ impl NeighborList {
                     counts.push((nbrs.len() - before) as u32);
                     rows_of.resize(nbrs.len(), i as u32);
                 }
-                (counts, nbrs, codes, rows_of)
+                RowChunk {
+                    counts,
+                    neighbors: nbrs,
+                    codes,
+                    rows: rows_of,
+                }
             })
             .collect();
-        // Concatenate the chunks' rows: offsets first, then every chunk copies into its own part in parallel.
-        let totals: Vec<usize> = rows.iter().map(|r| r.1.len()).collect();
-        let slots: usize = totals.iter().sum();
-        let out = &mut self.slots;
-        out.start.resize(n + 1, 0);
-        out.neighbors.resize(slots, 0);
-        out.shift_code.resize(slots, 0);
-        out.slot_row.resize(slots, 0);
-        let mut base = 0u32;
-        out.start[0] = 0;
-        let mut i = 0;
-        for (counts, ..) in &rows {
-            for &c in counts {
-                base += c;
-                i += 1;
-                out.start[i] = base;
-            }
-        }
-        let mut parts = Vec::with_capacity(rows.len());
-        let (mut nb, mut co, mut ro) = (
-            &mut out.neighbors[..],
-            &mut out.shift_code[..],
-            &mut out.slot_row[..],
-        );
-        for &t in &totals {
-            let (a, rest_nb) = nb.split_at_mut(t);
-            let (b, rest_co) = co.split_at_mut(t);
-            let (c, rest_ro) = ro.split_at_mut(t);
-            parts.push((a, b, c));
-            (nb, co, ro) = (rest_nb, rest_co, rest_ro);
-        }
-        parts.into_par_iter().zip(rows.par_iter()).for_each(
-            |((a, b, c), (_, nbrs, codes, rows_of))| {
-                a.copy_from_slice(nbrs);
-                b.copy_from_slice(codes);
-                c.copy_from_slice(rows_of);
-            },
-        );
-        out.transpose(n);
+        self.slots.assemble(n, &rows);
         if let Some(ext) = &mut self.extended {
             ext.build(p, &self.grid, &self.slots.shifts);
         }
@@ -321,6 +384,7 @@ impl NeighborList {
             self.reference[a].clone_from(&p.pos[a]);
         }
         self.builds += 1;
+        self.prune(p);
     }
 }
 
@@ -450,7 +514,159 @@ const COMPACT: [([u8; 4], u8); 16] = {
     table
 };
 
+/// Consecutive rows of a list as a build or a prune finds them: each row's number of slots, then the rows'
+/// neighbours and image codes one after the other.
+#[derive(Clone, Debug, Default)]
+struct RowChunk {
+    counts: Vec<u32>,
+    neighbors: Vec<u32>,
+    codes: Vec<u8>,
+    /// Each slot's row.
+    rows: Vec<u32>,
+}
+
+/// Whether some particle i has moved further than √limit2(i) from its `reference` position (true where there is
+/// no reference for every particle).
+fn moved_past(
+    p: &Particles,
+    reference: &[Vec<f64>; 3],
+    limit2: impl Fn(usize) -> f64 + Sync,
+) -> bool {
+    let n = p.len();
+    if reference[0].len() != n {
+        return true;
+    }
+    const CHUNK: usize = 4096;
+    // Whether any particle is past its limit does not depend on the order of the test, so this parallel one is
+    // deterministic. Each chunk is tested whole (no early exit inside it), a loop the compiler vectorises.
+    (0..n.div_ceil(CHUNK)).into_par_iter().any(|c| {
+        let r = c * CHUNK..((c + 1) * CHUNK).min(n);
+        let [x, y, z] = [0, 1, 2].map(|a| &p.pos[a][r.clone()]);
+        let [rx, ry, rz] = [0, 1, 2].map(|a| &reference[a][r.clone()]);
+        let mut past = false;
+        for k in 0..x.len() {
+            let (dx, dy, dz) = (x[k] - rx[k], y[k] - ry[k], z[k] - rz[k]);
+            past |= dx * dx + dy * dy + dz * dz > limit2(r.start + k);
+        }
+        past
+    })
+}
+
 impl PairSlots {
+    /// Replaces the pairs by the rows of `chunks`, which together hold the rows of all `n` particles in order,
+    /// and builds the transposed index: the offsets first, then every chunk copies into its own part in
+    /// parallel.
+    fn assemble(&mut self, n: usize, chunks: &[RowChunk]) {
+        let totals: Vec<usize> = chunks.iter().map(|c| c.neighbors.len()).collect();
+        let slots: usize = totals.iter().sum();
+        self.start.resize(n + 1, 0);
+        self.neighbors.resize(slots, 0);
+        self.shift_code.resize(slots, 0);
+        self.slot_row.resize(slots, 0);
+        let mut base = 0u32;
+        self.start[0] = 0;
+        let mut i = 0;
+        for chunk in chunks {
+            for &c in &chunk.counts {
+                base += c;
+                i += 1;
+                self.start[i] = base;
+            }
+        }
+        assert_eq!(i, n, "the chunks hold every row");
+        let mut parts = Vec::with_capacity(chunks.len());
+        let (mut nb, mut co, mut ro) = (
+            &mut self.neighbors[..],
+            &mut self.shift_code[..],
+            &mut self.slot_row[..],
+        );
+        for &t in &totals {
+            let (a, rest_nb) = nb.split_at_mut(t);
+            let (b, rest_co) = co.split_at_mut(t);
+            let (c, rest_ro) = ro.split_at_mut(t);
+            parts.push((a, b, c));
+            (nb, co, ro) = (rest_nb, rest_co, rest_ro);
+        }
+        parts
+            .into_par_iter()
+            .zip(chunks.par_iter())
+            .for_each(|((a, b, c), chunk)| {
+                a.copy_from_slice(&chunk.neighbors);
+                b.copy_from_slice(&chunk.codes);
+                c.copy_from_slice(&chunk.rows);
+            });
+        self.transpose(n);
+    }
+
+    /// Replaces the pairs by those of `outer` that are closer than cutoff + b_i + b_j, in `outer`'s order,
+    /// where `at[i]` holds particle i's position and allowance b_i. Each chunk of rows filters its own part
+    /// (into `scratch`) in parallel; the result does not depend on the split.
+    fn prune_from(
+        &mut self,
+        outer: &PairSlots,
+        at: &[[f64; 4]],
+        cutoff: f64,
+        scratch: &mut Vec<RowChunk>,
+    ) {
+        let n = at.len();
+        assert_eq!(outer.start.len(), n + 1, "one row per particle");
+        scratch.resize_with(n.div_ceil(BUILD_CHUNK), RowChunk::default);
+        scratch.truncate(n.div_ceil(BUILD_CHUNK));
+        scratch.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+            let rows = c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n);
+            let slots = outer.start[rows.start] as usize..outer.start[rows.end] as usize;
+            let (nbrs, codes) = (
+                &outer.neighbors[slots.clone()],
+                &outer.shift_code[slots.clone()],
+            );
+            // Reused from the last prune, so that no prune allocates (or faults in) fresh pages.
+            chunk.counts.clear();
+            chunk.neighbors.resize(slots.len(), 0);
+            chunk.codes.resize(slots.len(), 0);
+            chunk.rows.resize(slots.len(), 0);
+            // Branch-free: every slot is written at `found` and kept by advancing past it (about half the
+            // tests go each way, so a branch would mispredict half the time).
+            let (out_nbrs, out_codes, out_rows) = (
+                &mut chunk.neighbors[..],
+                &mut chunk.codes[..],
+                &mut chunk.rows[..],
+            );
+            let shifts = &outer.shifts;
+            // The outer list's neighbours are indices of these particles (its build's), below n.
+            assert!(nbrs.iter().fold(0, |m, &j| m.max(j)) < n as u32 || nbrs.is_empty());
+            let mut found = 0;
+            for i in rows {
+                let before = found;
+                let [xi, yi, zi, bi] = at[i];
+                let row = outer.start[i] as usize - slots.start
+                    ..outer.start[i + 1] as usize - slots.start;
+                for k in row {
+                    // SAFETY: k < slots.len() = nbrs.len() = codes.len() = out_*.len(), and found ≤ k; every
+                    // neighbour is below n (asserted above) and every code below 27 (the build's).
+                    unsafe {
+                        let (j, code) = (*nbrs.get_unchecked(k) as usize, *codes.get_unchecked(k));
+                        let s = shifts.get_unchecked(code as usize);
+                        let b = at.get_unchecked(j);
+                        let dx = xi - b[0] + s[0];
+                        let dy = yi - b[1] + s[1];
+                        let dz = zi - b[2] + s[2];
+                        *out_nbrs.get_unchecked_mut(found) = j as u32;
+                        *out_codes.get_unchecked_mut(found) = code;
+                        *out_rows.get_unchecked_mut(found) = i as u32;
+                        let reach = cutoff + bi + b[3];
+                        found += (dx * dx + dy * dy + dz * dz < reach * reach) as usize;
+                    }
+                }
+                chunk.counts.push((found - before) as u32);
+            }
+            chunk.neighbors.truncate(found);
+            chunk.codes.truncate(found);
+            chunk.rows.truncate(found);
+        });
+        self.shifts = outer.shifts;
+        self.assemble(n, scratch);
+    }
+
     /// No pairs yet, with the image shifts of `simbox`.
     pub fn empty(simbox: &SimBox) -> Self {
         Self {
@@ -561,10 +777,15 @@ impl PairSlots {
         }
         let mut next = start.clone();
         self.incoming.resize(self.neighbors.len(), 0);
+        let incoming = &mut self.incoming[..];
         for (k, &j) in self.neighbors.iter().enumerate() {
-            let slot = &mut next[j as usize];
-            self.incoming[*slot as usize] = k as u32;
-            *slot += 1;
+            // SAFETY: j < n (the first loop indexed start[j + 1] with it, checked), and next[j] counts up from
+            // start[j] to start[j + 1] ≤ the number of slots = incoming.len().
+            unsafe {
+                let slot = next.get_unchecked_mut(j as usize);
+                *incoming.get_unchecked_mut(*slot as usize) = k as u32;
+                *slot += 1;
+            }
         }
         self.incoming_start = start;
     }

@@ -330,3 +330,108 @@ fn a_box_too_small_for_the_colloid_range_is_refused() {
     .expect_err("too small");
     assert!(err.to_string().contains("along x"), "{err}");
 }
+
+/// The pruned list (`NeighborList::with_pruning`): after a prune it holds exactly the outer list's pairs closer
+/// than cutoff + b_i + b_j, in the outer list's order (a subsequence of its rows and of its incoming index); a
+/// particle moved within its own allowance leaves every pair within the cutoff listed and asks for no prune, one
+/// moved past it asks for one.
+#[test]
+fn the_pruned_list_holds_every_pair_within_the_cutoff_until_an_allowance_is_used_up() {
+    let simbox = SimBox::new([7.0, 6.0, 6.5]).unwrap();
+    let mut p = random_particles(&simbox, 700, 21);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for a in 0..3 {
+        for v in p.vel[a].iter_mut() {
+            *v = rng.random_range(-2.0..2.0);
+        }
+    }
+    let (cutoff, skin, prune_skin, horizon) = (1.0, 0.3, 0.04, 0.02);
+    let mut list = NeighborList::new(&simbox, cutoff, skin)
+        .unwrap()
+        .with_pruning(prune_skin, horizon)
+        .unwrap();
+    list.build(&simbox, &mut p);
+    assert_eq!(list.prunes(), 1, "a build prunes");
+    let allowance: Vec<f64> = (0..p.len())
+        .map(|i| {
+            let v2: f64 = (0..3).map(|a| p.vel[a][i].powi(2)).sum();
+            0.5 * prune_skin + horizon * v2.sqrt()
+        })
+        .collect();
+    let sep = |slots: &PairSlots, i: usize, k: usize| {
+        let d = slots.separation(&p, i, k);
+        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+    };
+    // Exactly the outer pairs within their reach, in the outer order.
+    let outer = list.outer();
+    let inner: &PairSlots = &list;
+    let mut kept = 0;
+    for i in 0..p.len() {
+        let expected: Vec<u32> = outer
+            .row_range(i)
+            .filter(|&k| {
+                let j = outer.row(i)[k - outer.row_range(i).start] as usize;
+                sep(outer, i, k) < cutoff + allowance[i] + allowance[j]
+            })
+            .map(|k| outer.row(i)[k - outer.row_range(i).start])
+            .collect();
+        assert_eq!(inner.row(i), &expected[..], "row {i}");
+        kept += expected.len();
+        // The incoming index: the inner slots whose neighbour is i, increasing, each pointing at i.
+        let incoming = inner.incoming(i);
+        assert!(incoming.windows(2).all(|w| w[0] < w[1]));
+        let (_, nbrs) = inner.raw_rows();
+        assert!(incoming.iter().all(|&k| nbrs[k as usize] as usize == i));
+    }
+    assert_eq!(kept, inner.pairs());
+    assert!(
+        inner.pairs() < outer.pairs() * 3 / 4,
+        "{} of {} pairs kept: the prune removes the skin's pairs",
+        inner.pairs(),
+        outer.pairs()
+    );
+    // Every particle moved by 0.99 of its allowance (alternating directions): nothing within the cutoff is
+    // missing, and no prune is due.
+    let before = p.pos.clone();
+    for i in 0..p.len() {
+        let step = 0.99 * allowance[i] / 3f64.sqrt() * if i % 2 == 0 { 1.0 } else { -1.0 };
+        for a in 0..3 {
+            p.pos[a][i] += step;
+        }
+    }
+    assert!(!list.needs_rebuild(&p) && !list.needs_prune(&p));
+    let within = brute_force(&simbox, &p, cutoff);
+    let listed_now = slot_pairs(&list, &simbox, &p);
+    assert!(
+        within.is_subset(&listed_now),
+        "{} pairs within the cutoff missing from the pruned list",
+        within.difference(&listed_now).count()
+    );
+    // One particle past its allowance (but within the outer skin): a prune is due, no build.
+    p.pos = before;
+    let slow = (0..p.len())
+        .min_by(|&a, &b| allowance[a].total_cmp(&allowance[b]))
+        .unwrap();
+    p.pos[0][slow] += 1.01 * allowance[slow];
+    assert!(!list.needs_rebuild(&p) && list.needs_prune(&p));
+    list.prune(&p);
+    assert_eq!(list.prunes(), 2);
+    assert!(!list.needs_prune(&p));
+}
+
+#[test]
+fn a_prune_skin_must_be_positive_and_below_the_skin() {
+    let simbox = SimBox::new([6.0, 6.0, 6.0]).unwrap();
+    for bad in [0.0, -0.1, 0.3, 0.5, f64::NAN] {
+        let err = NeighborList::new(&simbox, 1.0, 0.3)
+            .unwrap()
+            .with_pruning(bad, 0.01)
+            .unwrap_err();
+        assert!(err.to_string().contains("prune skin"), "{bad}: {err}");
+    }
+    let err = NeighborList::new(&simbox, 1.0, 0.3)
+        .unwrap()
+        .with_pruning(0.02, -1.0)
+        .unwrap_err();
+    assert!(err.to_string().contains("prune horizon"), "{err}");
+}

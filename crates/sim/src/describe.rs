@@ -69,11 +69,15 @@ impl Scene {
         let radius: Vec<f64> = scene.species.iter().map(|s| s.radius).collect();
         let ranges = NeighborRanges::new(&radius, &scene.pairs, &scene.contacts);
         s += &format!(
-            "{} steps of dt = {} ({:?}), neighbour skin {}, point-pair range {}{}\n",
+            "{} steps of dt = {} ({:?}), neighbour skin {}{}, point-pair range {}{}\n",
             scene.steps,
             scene.dt,
             scene.integrator,
             scene.skin,
+            match scene.prune {
+                Some((q, h)) => format!(" (pruned: b_i = {} + {h}·|v_i|)", 0.5 * q),
+                None => " (not pruned)".into(),
+            },
             ranges.point_cutoff,
             if ranges.range.iter().any(|&r| r > 0.0) {
                 format!(

@@ -267,7 +267,7 @@ impl Engine {
         let geometry = |e| SimError::Geometry(e, scene.path.clone());
         let radius: Vec<f64> = scene.species.iter().map(|s| s.radius).collect();
         let mut list = NeighborRanges::new(&radius, &scene.pairs, &scene.contacts)
-            .lists(&scene.simbox, scene.skin)
+            .lists(&scene.simbox, scene.skin, scene.prune)
             .map_err(geometry)?;
         let frozen: Vec<bool> = scene.species.iter().map(|s| s.frozen).collect();
         list.exclude_frozen_pairs(frozen.clone());
@@ -410,6 +410,8 @@ impl Engine {
         }
         engine.particles.pos = current;
         engine.particles.force = forces;
+        // The inner list at the positions the run goes on from (which pairs it keeps changes no bit).
+        engine.list.prune(&engine.particles);
         // The colloids' fast force is that of the positions and the list alone: recomputed, not stored.
         if let Some(sub) = &mut engine.substeps {
             let fast = sub.fast_mut(engine.particles.len());
@@ -620,9 +622,13 @@ impl Engine {
             self.timers.walls += clock.lap();
         }
         let rebuild = self.list.needs_rebuild(&self.particles);
+        let prune = !rebuild && self.list.needs_prune(&self.particles);
         self.timers.integrate += clock.lap();
         if rebuild {
             self.list.build(&self.simbox, &mut self.particles);
+            self.timers.neighbor += clock.lap();
+        } else if prune {
+            self.list.prune(&self.particles);
             self.timers.neighbor += clock.lap();
         }
     }

@@ -110,6 +110,8 @@ pub struct RunSummary {
     pub momentum_final: [f64; 3],
     pub state_sha256: String,
     pub neighbor_builds: u64,
+    /// Inner lists taken from the point list (builds included); 0 where it is not pruned.
+    pub neighbor_prunes: u64,
     pub neighbor_pairs_per_particle: f64,
     /// Pair slots of each list at the run's end: `points` (the point list above), `colloid_points` (colloid rows
     /// with the point particles in their reach) and `colloids` (colloid pairs); the last two are 0 without colloids.
@@ -122,6 +124,8 @@ pub struct RunSummary {
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct PairSlotCounts {
     pub points: usize,
+    /// The point list's inner list, where it is pruned (`neighbor.prune_skin`); else the same as `points`.
+    pub points_pruned: usize,
     pub colloid_points: usize,
     pub colloids: usize,
 }
@@ -130,7 +134,8 @@ impl PairSlotCounts {
     fn of(list: &plugflow_core::NeighborList) -> Self {
         let ext = list.extended();
         Self {
-            points: list.pairs(),
+            points: list.outer().pairs(),
+            points_pruned: list.pairs(),
             colloid_points: ext.map_or(0, |e| e.with_points().pairs()),
             colloids: ext.map_or(0, |e| e.between().pairs()),
         }
@@ -197,6 +202,7 @@ pub fn continue_run(
     let steps = last - first;
     let equilibrated = (out.equilibration_fraction * scene.steps as f64).ceil() as u64;
     let builds_before = engine.neighbor_list().builds();
+    let prunes_before = engine.neighbor_list().prunes();
     let emit = |observer: &mut dyn Observer, s: &ThermoSample| {
         observer.thermo(s).map_err(|message| SimError::Observer {
             step: s.step,
@@ -344,7 +350,8 @@ pub fn continue_run(
         momentum_final: engine.thermo().momentum,
         state_sha256: engine.state_sha256(),
         neighbor_builds: engine.neighbor_list().builds() - builds_before,
-        neighbor_pairs_per_particle: engine.neighbor_list().pairs() as f64 / n as f64,
+        neighbor_prunes: engine.neighbor_list().prunes() - prunes_before,
+        neighbor_pairs_per_particle: engine.neighbor_list().outer().pairs() as f64 / n as f64,
         pair_slots: PairSlotCounts::of(engine.neighbor_list()),
         phase_seconds: engine.timers(),
     })

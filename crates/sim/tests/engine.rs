@@ -258,6 +258,37 @@ fn a_suspension_conserves_momentum_and_restarts_bit_for_bit() {
     );
 }
 
+/// The pruned list (`neighbor.prune`, on by default) changes no bit: the fluid and the suspension, pruned with
+/// the default allowances, with a prune due almost every step (a thin skin and no horizon) and not at all, end
+/// in the same state; and the pruned runs did prune between builds.
+#[test]
+fn pruning_the_neighbour_list_changes_no_bit() {
+    type Make = fn(&[&str]) -> Scene;
+    for (name, sets) in [("fluid", scene as Make), ("suspension", suspension)] {
+        let unpruned = run(&sets(&["neighbor.prune=false"]), 2);
+        assert_eq!(unpruned.neighbor_list().prunes(), 0);
+        for extra in [
+            &[][..],
+            &["neighbor.prune_skin=0.001", "neighbor.prune_horizon=0"][..],
+        ] {
+            let pruned = run(&sets(extra), 2);
+            let list = pruned.neighbor_list();
+            assert!(
+                list.prunes() > list.builds(),
+                "{name} {extra:?}: {} prunes in {} builds",
+                list.prunes(),
+                list.builds()
+            );
+            assert!(list.pairs() < list.outer().pairs());
+            assert_eq!(
+                pruned.state_sha256(),
+                unpruned.state_sha256(),
+                "{name} {extra:?}: pruned and unpruned differ"
+            );
+        }
+    }
+}
+
 #[test]
 fn suspension_stress_classes_sum_to_minus_the_virial() {
     let s = suspension(&[]);

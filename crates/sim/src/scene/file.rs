@@ -251,12 +251,35 @@ pub struct NeighborSection {
     /// skin/2. 0.3 was the fastest on the standard fluid (see docs/performance.md).
     #[serde(default = "default_skin")]
     pub skin: f64,
+    /// Whether the force passes walk an inner list pruned from this one (`NeighborList::with_pruning`): the
+    /// pairs within cutoff + b_i + b_j, b_i = prune_skin/2 + prune_horizon·|v_i|, taken afresh when a particle
+    /// has moved its b_i. Results are the same to the bit either way; the defaults were the fastest on the
+    /// suspension and the standard fluid (docs/performance.md).
+    #[serde(default = "default_prune")]
+    pub prune: bool,
+    /// In r_c, positive and below `skin`. Absent: 0.02, or no pruning where `skin` is not above that.
+    #[serde(default)]
+    pub prune_skin: Option<f64>,
+    /// In τ, non-negative.
+    #[serde(default = "default_prune_horizon")]
+    pub prune_horizon: f64,
+}
+
+fn default_prune() -> bool {
+    true
+}
+
+fn default_prune_horizon() -> f64 {
+    0.01
 }
 
 impl Default for NeighborSection {
     fn default() -> Self {
         Self {
             skin: default_skin(),
+            prune: default_prune(),
+            prune_skin: None,
+            prune_horizon: default_prune_horizon(),
         }
     }
 }

@@ -128,6 +128,8 @@ pub struct Scene {
     pub steps: u64,
     pub integrator: Integrator,
     pub skin: f64,
+    /// The neighbour list's prune skin and horizon, where it is pruned (`neighbor.prune`).
+    pub prune: Option<(f64, f64)>,
     pub species: Vec<Species>,
     /// DPD between all species (point–point pairs go through the point list, pairs with a finite-size
     /// particle through the extended lists).
@@ -305,6 +307,27 @@ impl Scene {
                 format!("must be non-negative and finite, got {skin}"),
             ));
         }
+        /// The prune skin where a scene gives none.
+        const PRUNE_SKIN: f64 = 0.02;
+        let horizon = file.neighbor.prune_horizon;
+        let q = match file.neighbor.prune_skin {
+            Some(q) if !(q.is_finite() && q > 0.0 && q < skin) => {
+                return Err(c.bad(
+                    "neighbor.prune_skin",
+                    format!("must be positive and below neighbor.skin ({skin}), got {q}"),
+                ));
+            }
+            Some(q) => Some(q),
+            // A skin this thin leaves nothing worth pruning.
+            None => (PRUNE_SKIN < skin).then_some(PRUNE_SKIN),
+        };
+        if !(horizon.is_finite() && horizon >= 0.0) {
+            return Err(c.bad(
+                "neighbor.prune_horizon",
+                format!("must be non-negative and finite (a time), got {horizon}"),
+            ));
+        }
+        let prune = q.filter(|_| file.neighbor.prune).map(|q| (q, horizon));
 
         let channel = match &file.walls {
             None => None,
@@ -353,6 +376,7 @@ impl Scene {
             dt,
             integrator,
             skin,
+            prune,
             species,
             pairs,
             body,
@@ -419,13 +443,18 @@ impl NeighborRanges {
         Ok(())
     }
 
-    /// The neighbour list these ranges need (with its extended lists if a species has a radius).
+    /// The neighbour list these ranges need (with its extended lists if a species has a radius), pruned with
+    /// `prune` = (prune skin, horizon) where given.
     pub fn lists(
         &self,
         simbox: &SimBox,
         skin: f64,
+        prune: Option<(f64, f64)>,
     ) -> Result<plugflow_core::NeighborList, plugflow_core::GeometryError> {
-        let list = plugflow_core::NeighborList::new(simbox, self.point_cutoff, skin)?;
+        let mut list = plugflow_core::NeighborList::new(simbox, self.point_cutoff, skin)?;
+        if let Some((q, horizon)) = prune {
+            list = list.with_pruning(q, horizon)?;
+        }
         if self.radius.iter().all(|&r| r == 0.0) {
             return Ok(list);
         }
