@@ -25,7 +25,7 @@ $(PYENV)/bin/python: tests/clients/requirements.txt
 	$(PYENV)/bin/pip install --quiet --disable-pip-version-check -r $<
 	@touch $@
 
-test: $(PYENV)/bin/python ## formatting and clippy (warnings are errors), unit, integration and physics-validation tests, the pipeline's wiring and its report in headless Chromium, the SLURM backend on a one-node cluster where one answers (release; 32 min on 2 cores from a fresh clone, of which the build 16 and clippy 3)
+test: $(PYENV)/bin/python ## formatting and clippy (warnings are errors), unit, integration and physics-validation tests, the pipeline's wiring and its report in headless Chromium, the SLURM backend on a one-node cluster where one answers (release; 32–58 min on 2 cores from a fresh clone as the shared host's speed varies, of which the build 16–32 and clippy 3–4)
 	rm -rf target/test-reports
 	$(CARGO) fmt --check
 	$(CARGO) clippy --release --locked --workspace --all-targets -- -D warnings
