@@ -45,13 +45,12 @@ struct Pruned {
     slots: PairSlots,
     reference: [Vec<f64>; 3],
     prunes: u64,
-    /// Each particle's allowance at the last prune: a pair is kept if closer than cutoff + b_i + b_j, and the
-    /// list holds until some particle has moved further than its own b_i.
-    budget: Vec<f64>,
     /// b_i = skin/2 + horizon·|v_i| (`skin` the prune skin; `horizon` a time).
     horizon: f64,
-    /// Scratch: the positions and allowances as one record per particle, and the rows of each chunk.
+    /// The positions and allowances b_i at the last prune, one record per particle: a pair is kept if closer
+    /// than cutoff + b_i + b_j, and the list holds until some particle has moved further than its own b_i.
     positions: Vec<[f64; 4]>,
+    /// Scratch: the rows of each chunk.
     scratch: Vec<RowChunk>,
 }
 
@@ -140,7 +139,6 @@ impl NeighborList {
             slots: self.slots.clone(),
             reference: Default::default(),
             prunes: 0,
-            budget: Vec::new(),
             horizon,
             positions: Vec::new(),
             scratch: Vec::new(),
@@ -229,7 +227,8 @@ impl NeighborList {
     /// True when the list is pruned and some particle has moved further than its allowance since the last prune.
     pub fn needs_prune(&self, p: &Particles) -> bool {
         self.pruned.as_ref().is_some_and(|q| {
-            q.budget.len() != p.len() || moved_past(p, &q.reference, |i| q.budget[i] * q.budget[i])
+            q.positions.len() != p.len()
+                || moved_past(p, &q.reference, |i| q.positions[i][3] * q.positions[i][3])
         })
     }
 
@@ -244,17 +243,15 @@ impl NeighborList {
         // The positions one record per particle, so that a neighbour costs one cache line, not three.
         let at = &mut pruned.positions;
         at.resize(n, [0.0; 4]);
-        pruned.budget.resize(n, 0.0);
         let (floor, horizon) = (0.5 * pruned.skin, pruned.horizon);
         at.par_chunks_mut(BUILD_CHUNK)
-            .zip(pruned.budget.par_chunks_mut(BUILD_CHUNK))
             .enumerate()
-            .for_each(|(c, (out, budget))| {
-                for (local, (r, b)) in out.iter_mut().zip(budget.iter_mut()).enumerate() {
+            .for_each(|(c, out)| {
+                for (local, r) in out.iter_mut().enumerate() {
                     let i = c * BUILD_CHUNK + local;
                     let v = [p.vel[0][i], p.vel[1][i], p.vel[2][i]];
-                    *b = floor + horizon * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                    *r = [p.pos[0][i], p.pos[1][i], p.pos[2][i], *b];
+                    let b = floor + horizon * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                    *r = [p.pos[0][i], p.pos[1][i], p.pos[2][i], b];
                 }
             });
         let at = &pruned.positions[..];
@@ -611,7 +608,6 @@ impl PairSlots {
         let n = at.len();
         assert_eq!(outer.start.len(), n + 1, "one row per particle");
         scratch.resize_with(n.div_ceil(BUILD_CHUNK), RowChunk::default);
-        scratch.truncate(n.div_ceil(BUILD_CHUNK));
         scratch.par_iter_mut().enumerate().for_each(|(c, chunk)| {
             let rows = c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n);
             let slots = outer.start[rows.start] as usize..outer.start[rows.end] as usize;
