@@ -1,3 +1,4 @@
+use crate::counting::counting_sort;
 use crate::{AXES, GeometryError, Particles, SimBox};
 
 /// A regular grid of cells at least `min_size` wide along each axis, with particles binned by a counting sort.
@@ -165,20 +166,8 @@ impl CellGrid {
         let cells: Vec<u32> = (0..p.len())
             .map(|i| self.cell_of(p.pos[0][i], p.pos[1][i], p.pos[2][i]) as u32)
             .collect();
-        let mut start = vec![0u32; ncell + 1];
-        for &c in &cells {
-            start[c as usize + 1] += 1;
-        }
-        for c in 0..ncell {
-            start[c + 1] += start[c];
-        }
-        let mut next = start.clone();
-        let mut order = vec![0u32; p.len()];
-        for (i, &c) in cells.iter().enumerate() {
-            let slot = &mut next[c as usize];
-            order[*slot as usize] = i as u32;
-            *slot += 1;
-        }
+        let (mut start, mut order) = (Vec::new(), Vec::new());
+        counting_sort(&cells, ncell, &mut start, &mut order);
         // Within a cell, order by id: the sorted order (and so every sum over the list) then depends only on the
         // positions and ids, not on the order the particles came in, so a state restored in id order continues
         // bit for bit.

@@ -15,6 +15,7 @@
 
 use rayon::prelude::*;
 
+use crate::counting::counting_sort;
 use crate::neighbor::{Reach, Row, compact_within_reach};
 use crate::{AXES, CellGrid, GeometryError, PairSlots, Particles, SimBox};
 
@@ -337,20 +338,22 @@ impl ExtendedLists {
         // their positions beside them: a colloid's candidates after it are a tail of each cell, found by a
         // binary search instead of a test per candidate.
         let cells: Vec<[usize; 3]> = finite.iter().map(|&i| cell_of(i as usize)).collect();
-        let mut start = vec![0usize; n[0] * n[1] * n[2] + 1];
-        for &c in &cells {
-            start[flat(c) + 1] += 1;
-        }
-        for c in 0..start.len() - 1 {
-            start[c + 1] += start[c];
-        }
-        let mut next = start.clone();
-        let mut members = vec![(0u32, [0.0f64; 3]); finite.len()];
-        for (&i, &c) in finite.iter().zip(&cells) {
-            let (iu, c) = (i as usize, flat(c));
-            members[next[c]] = (i, [x[iu], y[iu], z[iu]]);
-            next[c] += 1;
-        }
+        let keys: Vec<u32> = cells.iter().map(|&c| flat(c) as u32).collect();
+        let (mut start, mut order) = (Vec::new(), Vec::new());
+        counting_sort(&keys, n[0] * n[1] * n[2], &mut start, &mut order);
+        let members: Vec<(u32, [f64; 3])> = order
+            .iter()
+            .map(|&t| {
+                let i = finite[t as usize];
+                let iu = i as usize;
+                (i, [x[iu], y[iu], z[iu]])
+            })
+            .collect();
+        // Per species pair, the squared reach (−1: nothing acts), looked up per candidate.
+        let species = self.radius.len();
+        let reach2: Vec<f64> = (0..species * species)
+            .map(|t| self.pair_reach2((t / species) as u16, (t % species) as u16))
+            .collect();
         let rows: Vec<Row> = finite
             .par_iter()
             .zip(cells.par_iter())
@@ -378,7 +381,8 @@ impl ExtendedLists {
                     for &cy in &near[1].0[..near[1].1] {
                         for &cz in &near[2].0[..near[2].1] {
                             let k = flat([cx, cy, cz]);
-                            let cell = &members[start[k]..start[k + 1]];
+                            let cell = &members[start[k] as usize..start[k + 1] as usize];
+                            let reach2 = &reach2[si as usize * species..][..species];
                             let after = cell.partition_point(|&(j, _)| j <= i);
                             for &(j, pos) in &cell[after..] {
                                 let mut d2 = 0.0;
@@ -394,7 +398,7 @@ impl ExtendedLists {
                                     }
                                     d2 += d * d;
                                 }
-                                if d2 < self.pair_reach2(si, p.species[j as usize]) {
+                                if d2 < reach2[p.species[j as usize] as usize] {
                                     row.push((j, (s[0] * 9 + s[1] * 3 + s[2]) as u8));
                                 }
                             }

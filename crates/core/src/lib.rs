@@ -21,6 +21,7 @@
 
 mod cells;
 pub mod channel;
+mod counting;
 mod extended;
 mod neighbor;
 mod particles;

@@ -1,5 +1,6 @@
 use rayon::prelude::*;
 
+use crate::counting::counting_sort;
 use crate::{CellGrid, ExtendedLists, GeometryError, Particles, SimBox};
 
 /// Rows are built in chunks of this many particles. The chunk size is fixed (not derived from the thread
@@ -213,7 +214,9 @@ impl NeighborList {
         self.pruned.as_ref().map_or(0, |p| p.prunes)
     }
 
-    /// The whole list, pruned or not (the force passes see the inner one through `Deref`).
+    /// The whole list, pruned or not (the force passes see the inner one through `Deref`). Where the list is
+    /// pruned, its rows and image codes only: it carries no slot rows and no transposed index (`incoming` and
+    /// `slot_rows` are empty), as nothing but the prune walks it.
     pub fn outer(&self) -> &PairSlots {
         &self.slots
     }
@@ -296,6 +299,9 @@ impl NeighborList {
         let roles = &roles;
         let any_extended = roles.iter().any(|&r| r & EXTENDED != 0);
         let [x, y, z] = &p.pos;
+        // A pruned list's force passes walk the inner list: the outer one needs no slot rows and no transposed
+        // index of its own.
+        let indexed = self.pruned.is_none();
         let rows: Vec<RowChunk> = (0..n)
             .collect::<Vec<_>>()
             .par_chunks(BUILD_CHUNK)
@@ -363,7 +369,9 @@ impl NeighborList {
                     nbrs.truncate(before + found);
                     codes.truncate(before + found);
                     counts.push((nbrs.len() - before) as u32);
-                    rows_of.resize(nbrs.len(), i as u32);
+                    if indexed {
+                        rows_of.resize(nbrs.len(), i as u32);
+                    }
                 }
                 RowChunk {
                     counts,
@@ -373,7 +381,7 @@ impl NeighborList {
                 }
             })
             .collect();
-        self.slots.assemble(n, &rows);
+        self.slots.assemble(n, &rows, indexed);
         if let Some(ext) = &mut self.extended {
             ext.build(p, &self.grid, &self.slots.shifts);
         }
@@ -550,16 +558,17 @@ fn moved_past(
 }
 
 impl PairSlots {
-    /// Replaces the pairs by the rows of `chunks`, which together hold the rows of all `n` particles in order,
-    /// and builds the transposed index: the offsets first, then every chunk copies into its own part in
-    /// parallel.
-    fn assemble(&mut self, n: usize, chunks: &[RowChunk]) {
+    /// Replaces the pairs by the rows of `chunks`, which together hold the rows of all `n` particles in order:
+    /// the offsets first, then every chunk copies into its own part in parallel. `indexed`: with each slot's
+    /// row and the transposed index, which the force passes need; without, rows and image codes only (the outer
+    /// list of a pruned list, which only the prune reads), and the chunks' `rows` are not read.
+    fn assemble(&mut self, n: usize, chunks: &[RowChunk], indexed: bool) {
         let totals: Vec<usize> = chunks.iter().map(|c| c.neighbors.len()).collect();
         let slots: usize = totals.iter().sum();
         self.start.resize(n + 1, 0);
         self.neighbors.resize(slots, 0);
         self.shift_code.resize(slots, 0);
-        self.slot_row.resize(slots, 0);
+        self.slot_row.resize(if indexed { slots } else { 0 }, 0);
         let mut base = 0u32;
         self.start[0] = 0;
         let mut i = 0;
@@ -580,7 +589,7 @@ impl PairSlots {
         for &t in &totals {
             let (a, rest_nb) = nb.split_at_mut(t);
             let (b, rest_co) = co.split_at_mut(t);
-            let (c, rest_ro) = ro.split_at_mut(t);
+            let (c, rest_ro) = ro.split_at_mut(if indexed { t } else { 0 });
             parts.push((a, b, c));
             (nb, co, ro) = (rest_nb, rest_co, rest_ro);
         }
@@ -590,9 +599,16 @@ impl PairSlots {
             .for_each(|((a, b, c), chunk)| {
                 a.copy_from_slice(&chunk.neighbors);
                 b.copy_from_slice(&chunk.codes);
-                c.copy_from_slice(&chunk.rows);
+                if indexed {
+                    c.copy_from_slice(&chunk.rows);
+                }
             });
-        self.transpose(n);
+        if indexed {
+            self.transpose(n);
+        } else {
+            self.incoming_start.clear();
+            self.incoming.clear();
+        }
     }
 
     /// Replaces the pairs by those of `outer` that are closer than cutoff + b_i + b_j, in `outer`'s order,
@@ -660,7 +676,7 @@ impl PairSlots {
             chunk.rows.truncate(found);
         });
         self.shifts = outer.shifts;
-        self.assemble(n, scratch);
+        self.assemble(n, scratch, true);
     }
 
     /// No pairs yet, with the image shifts of `simbox`.
@@ -763,27 +779,14 @@ impl PairSlots {
         [0, 1, 2].map(|a| p.pos[a][i] - p.pos[a][j] + s[a])
     }
 
+    /// The transposed index: `incoming(j)` the slots whose neighbour is j, in increasing slot.
     fn transpose(&mut self, n: usize) {
-        let mut start = vec![0u32; n + 1];
-        for &j in &self.neighbors {
-            start[j as usize + 1] += 1;
-        }
-        for j in 0..n {
-            start[j + 1] += start[j];
-        }
-        let mut next = start.clone();
-        self.incoming.resize(self.neighbors.len(), 0);
-        let incoming = &mut self.incoming[..];
-        for (k, &j) in self.neighbors.iter().enumerate() {
-            // SAFETY: j < n (the first loop indexed start[j + 1] with it, checked), and next[j] counts up from
-            // start[j] to start[j + 1] ≤ the number of slots = incoming.len().
-            unsafe {
-                let slot = next.get_unchecked_mut(j as usize);
-                *incoming.get_unchecked_mut(*slot as usize) = k as u32;
-                *slot += 1;
-            }
-        }
-        self.incoming_start = start;
+        counting_sort(
+            &self.neighbors,
+            n,
+            &mut self.incoming_start,
+            &mut self.incoming,
+        );
     }
 }
 
