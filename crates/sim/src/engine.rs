@@ -37,6 +37,9 @@ pub struct Engine {
     particles: Particles,
     species: Vec<Species>,
     inv_mass: Vec<f64>,
+    /// Each particle's inverse mass, in the particles' current order (refreshed by `rebuild_list`, after the
+    /// sort), so that the drift and kick loops read a stream instead of a lookup by species, and vectorise.
+    particle_inv_mass: Vec<f64>,
     contacts: ContactTable,
     list: NeighborList,
     pair_forces: PairForces,
@@ -252,7 +255,7 @@ impl Engine {
         step: u64,
     ) -> Result<Self, SimError> {
         let mut engine = Self::assemble(scene, particles, step)?;
-        engine.list.build(&engine.simbox, &mut engine.particles);
+        engine.rebuild_list();
         // Forces at the start use the current velocities as the prediction.
         if engine.predicts {
             engine.predicted = engine.particles.vel.clone();
@@ -317,6 +320,7 @@ impl Engine {
                 .iter()
                 .map(|s| if s.frozen { 0.0 } else { 1.0 / s.mass })
                 .collect(),
+            particle_inv_mass: Vec::new(),
             species: scene.species.clone(),
             contacts,
             list,
@@ -400,7 +404,7 @@ impl Engine {
         let forces = particles.force.clone();
         let ids = particles.id.clone();
         let mut engine = Self::assemble(scene, particles, step)?;
-        engine.list.build(&engine.simbox, &mut engine.particles);
+        engine.rebuild_list();
         if engine.particles.id != ids {
             return Err(bad(
                 "rebuilding the neighbour list from its saved positions reordered the particles; the checkpoint \
@@ -625,7 +629,7 @@ impl Engine {
         let prune = !rebuild && self.list.needs_prune(&self.particles);
         self.timers.integrate += clock.lap();
         if rebuild {
-            self.list.build(&self.simbox, &mut self.particles);
+            self.rebuild_list();
             self.timers.neighbor += clock.lap();
         } else if prune {
             self.list.prune(&self.particles);
@@ -760,25 +764,63 @@ impl Engine {
 
     /// The kick v += `kick`·a and the drift r += `span`·v after it: (½Δt, Δt) is velocity Verlet's
     /// r += Δt·v + ½Δt²·a with its first half kick.
+    /// Builds the neighbour list, which sorts the particles, and brings what is kept in particle order along.
+    fn rebuild_list(&mut self) {
+        self.list.build(&self.simbox, &mut self.particles);
+        let (p, inv_mass) = (&self.particles, &self.inv_mass);
+        self.particle_inv_mass.clear();
+        self.particle_inv_mass
+            .extend(p.species.iter().map(|&s| inv_mass[s as usize]));
+    }
+
     fn drift(&mut self, kick: f64, span: f64) {
-        let inv_mass = &self.inv_mass;
+        self.kick_and_drift(kick, Some(span));
+    }
+
+    /// v += kick·a, and with a `span` x += span·v after it (computed as x += span·(v + kick·a) first, the
+    /// order the velocity-Verlet drift has always used). The three axes in one parallel pass: one fork and
+    /// join, not three.
+    fn kick_and_drift(&mut self, kick: f64, span: Option<f64>) {
         let p = &mut self.particles;
-        let species = &p.species;
-        for a in 0..3 {
-            p.pos[a]
-                .par_chunks_mut(CHUNK)
-                .zip(p.vel[a].par_chunks_mut(CHUNK))
-                .zip(p.force[a].par_chunks(CHUNK))
-                .zip(species.par_chunks(CHUNK))
-                .for_each(|(((x, v), f), s)| {
-                    for k in 0..x.len() {
-                        let h = kick * f[k] * inv_mass[s[k] as usize];
-                        // No wrap here: the neighbour list wraps positions when it is rebuilt (see NeighborList).
-                        x[k] += span * (v[k] + h);
-                        v[k] += h;
+        let w = &self.particle_inv_mass;
+        assert_eq!(w.len(), p.len(), "inverse masses in particle order");
+        let [x0, x1, x2] = &mut p.pos;
+        let [v0, v1, v2] = &mut p.vel;
+        let [f0, f1, f2] = &p.force;
+        (
+            (
+                x0.par_chunks_mut(CHUNK),
+                x1.par_chunks_mut(CHUNK),
+                x2.par_chunks_mut(CHUNK),
+            ),
+            (
+                v0.par_chunks_mut(CHUNK),
+                v1.par_chunks_mut(CHUNK),
+                v2.par_chunks_mut(CHUNK),
+            ),
+            (
+                f0.par_chunks(CHUNK),
+                f1.par_chunks(CHUNK),
+                f2.par_chunks(CHUNK),
+            ),
+            w.par_chunks(CHUNK),
+        )
+            .into_par_iter()
+            .for_each(|((x0, x1, x2), (v0, v1, v2), (f0, f1, f2), w)| {
+                for (x, v, f) in [(x0, v0, f0), (x1, v1, f1), (x2, v2, f2)] {
+                    let particles = x.iter_mut().zip(v.iter_mut()).zip(f).zip(w);
+                    match span {
+                        Some(span) => particles.for_each(|(((x, v), f), w)| {
+                            let h = kick * f * w;
+                            // No wrap here: the neighbour list wraps positions when it is rebuilt (see
+                            // NeighborList).
+                            *x += span * (*v + h);
+                            *v += h;
+                        }),
+                        None => particles.for_each(|(((_, v), f), w)| *v += kick * f * w),
                     }
-                });
-        }
+                }
+            });
     }
 
     /// ṽ = v + (λ − ½)·Δt·a: the velocity after the first half kick, moved on to λ·Δt.
@@ -878,20 +920,7 @@ impl Engine {
 
     /// The second half kick v += ½Δt·a(t+Δt).
     fn kick(&mut self, dt: f64) {
-        let inv_mass = &self.inv_mass;
-        let p = &mut self.particles;
-        let species = &p.species;
-        for a in 0..3 {
-            p.vel[a]
-                .par_chunks_mut(CHUNK)
-                .zip(p.force[a].par_chunks(CHUNK))
-                .zip(species.par_chunks(CHUNK))
-                .for_each(|((v, f), s)| {
-                    for k in 0..v.len() {
-                        v[k] += 0.5 * dt * f[k] * inv_mass[s[k] as usize];
-                    }
-                });
-        }
+        self.kick_and_drift(0.5 * dt, None);
     }
 
     /// Temperature, pressure and momentum now (see [`crate::thermo`] for the conventions).
@@ -910,7 +939,16 @@ impl Engine {
         let ns = self.species.len();
         let ly = self.simbox.lengths()[1];
         let bins = ((ly / THERMO_BIN).floor() as usize).max(1);
-        let bin_of = |y: f64| ((y.rem_euclid(ly) / ly * bins as f64) as usize).min(bins - 1);
+        // Positions stray at most skin/2 out of the box between builds: most need no remainder (which leaves a
+        // y in [0, L_y) as it is, so skipping it there changes no bin).
+        let bin_of = |y: f64| {
+            let y = if (0.0..ly).contains(&y) {
+                y
+            } else {
+                y.rem_euclid(ly)
+            };
+            ((y / ly * bins as f64) as usize).min(bins - 1)
+        };
         // Per species and y slab: the particle count and the sum of the velocities (the local mean flow).
         let mut count = vec![0usize; ns * bins];
         let mut flow = vec![[0.0; 3]; ns * bins];
