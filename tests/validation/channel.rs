@@ -2,8 +2,9 @@
 //!
 //! - Planar Poiseuille (`pipelines/scenes/channel-validation.toml`, h = 10, F_D = 0.03): the steady v_x(y) away
 //!   from the walls fits a parabola whose curvature gives η = n·F_D / (−2·c₂), compared with the engine's own
-//!   reverse-Poiseuille viscosity (no walls at all) within 5 % (the tolerance; the two statistical errors
-//!   are ≈ 0.6 % each, and the interior density is checked to be the reverse-Poiseuille run's n = 3). The slip
+//!   reverse-Poiseuille viscosity (no walls at all) within 5 % (the tolerance; the two block errors are
+//!   ≈ 0.6 % each, though the planar run's true error is likelier 1–2 %: its halves differ by 3.6 %, see
+//!   docs/validation.md; the interior density is checked to be the reverse-Poiseuille run's n = 3). The slip
 //!   velocity, the velocity of the fluid in contact with the wall (its first 0.3 r_c) extrapolated to the
 //!   surface, must be under 3 % of the centre-line velocity (the interior parabola extrapolated to the surface is
 //!   reported too: it is higher, because the depleted layer behind the first fluid layer shears easily); the
