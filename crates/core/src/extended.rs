@@ -361,6 +361,7 @@ impl ExtendedLists {
             .map(|(&i, &c)| {
                 let iu = i as usize;
                 let si = p.species[iu];
+                let reach2 = &reach2[si as usize * species..][..species];
                 let at = [x[iu], y[iu], z[iu]];
                 // The cells c − 1, c, c + 1 along each axis (periodic), each once: an axis of fewer than three
                 // cells has fewer distinct neighbours.
@@ -382,7 +383,6 @@ impl ExtendedLists {
                         for &cz in &near[2].0[..near[2].1] {
                             let k = flat([cx, cy, cz]);
                             let cell = &members[start[k] as usize..start[k + 1] as usize];
-                            let reach2 = &reach2[si as usize * species..][..species];
                             let after = cell.partition_point(|&(j, _)| j <= i);
                             for &(j, pos) in &cell[after..] {
                                 let mut d2 = 0.0;

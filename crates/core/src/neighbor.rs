@@ -44,7 +44,6 @@ pub struct NeighborList {
 struct Pruned {
     skin: f64,
     slots: PairSlots,
-    reference: [Vec<f64>; 3],
     prunes: u64,
     /// b_i = skin/2 + horizon·|v_i| (`skin` the prune skin; `horizon` a time).
     horizon: f64,
@@ -138,7 +137,6 @@ impl NeighborList {
         self.pruned = Some(Pruned {
             skin: prune_skin,
             slots: self.slots.clone(),
-            reference: Default::default(),
             prunes: 0,
             horizon,
             positions: Vec::new(),
@@ -224,14 +222,17 @@ impl NeighborList {
     /// True when some particle has moved more than half the skin since the last build (or there was none).
     pub fn needs_rebuild(&self, p: &Particles) -> bool {
         let limit2 = 0.25 * self.skin * self.skin;
-        self.builds == 0 || moved_past(p, &self.reference, |_| limit2)
+        let [rx, ry, rz] = &self.reference;
+        self.builds == 0 || moved_past(p, rx.len(), |i| ([rx[i], ry[i], rz[i]], limit2))
     }
 
     /// True when the list is pruned and some particle has moved further than its allowance since the last prune.
     pub fn needs_prune(&self, p: &Particles) -> bool {
         self.pruned.as_ref().is_some_and(|q| {
-            q.positions.len() != p.len()
-                || moved_past(p, &q.reference, |i| q.positions[i][3] * q.positions[i][3])
+            moved_past(p, q.positions.len(), |i| {
+                let [x, y, z, b] = q.positions[i];
+                ([x, y, z], b * b)
+            })
         })
     }
 
@@ -262,9 +263,6 @@ impl NeighborList {
         pruned
             .slots
             .prune_from(outer, at, cutoff, &mut pruned.scratch);
-        for a in 0..3 {
-            pruned.reference[a].clone_from(&p.pos[a]);
-        }
         pruned.prunes += 1;
     }
 
@@ -530,28 +528,28 @@ struct RowChunk {
     rows: Vec<u32>,
 }
 
-/// Whether some particle i has moved further than √limit2(i) from its `reference` position (true where there is
-/// no reference for every particle).
+/// Whether some particle i has moved further than √limit2 from its reference position r, where `from(i)` gives
+/// (r, limit2); true where there are not `references` for every particle.
 fn moved_past(
     p: &Particles,
-    reference: &[Vec<f64>; 3],
-    limit2: impl Fn(usize) -> f64 + Sync,
+    references: usize,
+    from: impl Fn(usize) -> ([f64; 3], f64) + Sync,
 ) -> bool {
     let n = p.len();
-    if reference[0].len() != n {
+    if references != n {
         return true;
     }
     const CHUNK: usize = 4096;
     // Whether any particle is past its limit does not depend on the order of the test, so this parallel one is
-    // deterministic. Each chunk is tested whole (no early exit inside it), a loop the compiler vectorises.
+    // deterministic. Each chunk is tested whole (no early exit inside it).
     (0..n.div_ceil(CHUNK)).into_par_iter().any(|c| {
         let r = c * CHUNK..((c + 1) * CHUNK).min(n);
         let [x, y, z] = [0, 1, 2].map(|a| &p.pos[a][r.clone()]);
-        let [rx, ry, rz] = [0, 1, 2].map(|a| &reference[a][r.clone()]);
         let mut past = false;
         for k in 0..x.len() {
-            let (dx, dy, dz) = (x[k] - rx[k], y[k] - ry[k], z[k] - rz[k]);
-            past |= dx * dx + dy * dy + dz * dz > limit2(r.start + k);
+            let ([rx, ry, rz], limit2) = from(r.start + k);
+            let (dx, dy, dz) = (x[k] - rx, y[k] - ry, z[k] - rz);
+            past |= dx * dx + dy * dy + dz * dz > limit2;
         }
         past
     })

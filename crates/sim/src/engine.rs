@@ -762,8 +762,6 @@ impl Engine {
         self.timers
     }
 
-    /// The kick v += `kick`·a and the drift r += `span`·v after it: (½Δt, Δt) is velocity Verlet's
-    /// r += Δt·v + ½Δt²·a with its first half kick.
     /// Builds the neighbour list, which sorts the particles, and brings what is kept in particle order along.
     fn rebuild_list(&mut self) {
         self.list.build(&self.simbox, &mut self.particles);
@@ -773,6 +771,8 @@ impl Engine {
             .extend(p.species.iter().map(|&s| inv_mass[s as usize]));
     }
 
+    /// The kick v += `kick`·a and the drift r += `span`·v after it: (½Δt, Δt) is velocity Verlet's
+    /// r += Δt·v + ½Δt²·a with its first half kick.
     fn drift(&mut self, kick: f64, span: f64) {
         self.kick_and_drift(kick, Some(span));
     }
