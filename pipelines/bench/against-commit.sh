@@ -4,7 +4,9 @@
 # 17edb26, the commit before issue 17's work), in alternation (A B A B, the order flipped every round) so that
 # drifts in the machine's speed hit both. Both start from one checkpoint of the developed suspension, so the
 # packing's set-up is not timed. Reports particle-steps per second per run, the medians, the ratio, and whether
-# the two binaries computed the same trajectory (state SHA-256); writes reports/bench/against-commit.json
+# the two binaries computed the same trajectory (state SHA-256: they do not since the 32-bit noise hash of
+# 2026-12-18 changed every trajectory, so each binary's list builds per run are printed too, to show that both did
+# the same work); writes reports/bench/against-commit.json
 # (against-commit-side.json under MODE=side).
 #
 # The old binary is built once from a git worktree into target/bench/plugflow-REV, sharing this tree's target
@@ -68,7 +70,7 @@ record() {
 import json; s = json.load(open('$1/summary.json'))
 print(json.dumps({'round': $2, 'binary': '$3', 'scene': '$4', 'mode': '$mode', 'particles': s['particles'], 'steps': s['steps'],
   'particle_steps_per_second': s['particle_steps_per_second'], 'phase_seconds': s['phase_seconds'],
-  'state_sha256': s['state_sha256']}))" >>"$rows"
+  'neighbor_builds': s['neighbor_builds'], 'state_sha256': s['state_sha256']}))" >>"$rows"
 }
 for r in $(seq 1 "$rounds"); do
   if [ "$mode" = side ]; then
@@ -104,11 +106,14 @@ for scene in ("suspension-60", "fluid"):
     med = {b: statistics.median(v) for b, v in rate.items()}
     per_round = [n / o for n, o in zip(rate["new"], rate[rev])]
     same = len({r["state_sha256"] for r in rows if r["scene"] == scene}) == 1
+    builds = {b: statistics.median(r["neighbor_builds"] for r in rows if r["scene"] == scene and r["binary"] == b)
+              for b in ("new", rev)}
     res[scene] = {"median_new": med["new"], "median_old": med[rev], "ratio": med["new"] / med[rev],
-                  "ratio_per_round": per_round, "same_trajectory": same}
+                  "ratio_per_round": per_round, "same_trajectory": same, "builds": builds}
     print(f"{scene}, {threads} thread(s), {mode}: new {med['new'] / 1e6:.2f} M particle-steps/s, {rev} {med[rev] / 1e6:.2f} M: "
           f"{med['new'] / med[rev]:.2f}x (rounds " + ", ".join(f"{x:.2f}" for x in per_round) + "); "
-          + ("the same trajectory" if same else "DIFFERENT trajectories"))
+          + ("the same trajectory" if same else "different trajectories")
+          + f"; list builds {builds['new']:g} (new), {builds[rev]:g} ({rev})")
 json.dump(res, open(sys.argv[2], "w"), indent=1)
 PY
 echo "wrote $report"

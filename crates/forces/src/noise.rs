@@ -5,10 +5,18 @@
 //! seed with the step, the counter is (min id, max id). The number is therefore symmetric in the pair and
 //! independent of thread count, evaluation order and particle order (MODEL.md, "(choice)").
 //!
-//! The hash is two rounds of the SplitMix64 finaliser (Steele, Lea & Flood 2014), whose avalanche is complete after
-//! one round; the second round decorrelates neighbouring counters of the same key. θ is uniform on [−√3, √3)
-//! (unit variance), as in Groot & Warren (1997), who found a uniform distribution works as well as a Gaussian
-//! one for DPD and is much cheaper.
+//! θ, drawn for every pair slot of every step, hashes in 32-bit words: two rounds of Wellons' `lowbias32` mixer
+//! (a bijection of 32 bits, two multiplies), the first on the lower id and half of the key, the second on that,
+//! the higher id and the key's other half. AVX2 multiplies 32-bit lanes in one instruction but has no 64-bit
+//! multiply, so this costs a fraction of a 64-bit hash in the vectorised force loop (there each 64-bit multiply
+//! is three 32-bit ones and their shifts and adds, in a dependent chain), and its 32 bits convert to a double in
+//! one instruction. Flipping any bit of either id or the key flips each bit of the result with probability ½,
+//! and pairs related by their ids get unrelated numbers (the tests below). θ is uniform on (−√3, √3) (unit
+//! variance), as in Groot & Warren (1997), who found a uniform distribution works as well as a Gaussian one for
+//! DPD and is much cheaper.
+//!
+//! The Gaussian numbers of the splitting integrator and the walls, drawn far less often, take 64 bits from two
+//! rounds of the SplitMix64 finaliser (Steele, Lea & Flood 2014) instead.
 
 /// The noise of one step of one run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +31,17 @@ fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
+}
+
+/// Wellons' `lowbias32` (hash-prospector): a bijection on 32 bits whose every input bit flips each output bit
+/// with probability close to ½.
+#[inline(always)]
+fn mix32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^ (x >> 16)
 }
 
 impl PairNoise {
@@ -48,12 +67,20 @@ impl PairNoise {
         mix64(mix64(counter ^ self.key).wrapping_add(self.key))
     }
 
-    /// θ for the pair with `counter`: uniform on [−√3, √3), zero mean, unit variance.
+    /// 32 random bits for the pair with `counter` (see the module's notes).
+    #[inline(always)]
+    pub fn word_of(&self, counter: u64) -> u32 {
+        let (lo, hi) = (counter as u32, (counter >> 32) as u32);
+        let (k0, k1) = (self.key as u32, (self.key >> 32) as u32);
+        mix32(mix32(lo ^ k0) ^ hi ^ k1)
+    }
+
+    /// θ for the pair with `counter`: uniform on (−√3, √3) in 2³² equal steps centred on zero, so zero mean and
+    /// unit variance (to 2⁻⁶⁴).
     #[inline(always)]
     pub fn theta_of(&self, counter: u64) -> f64 {
-        const SQRT3: f64 = 1.732_050_807_568_877_2;
-        const SCALE: f64 = 2.0 * SQRT3 / (1u64 << 53) as f64;
-        (self.bits_of(counter) >> 11) as f64 * SCALE - SQRT3
+        const SCALE: f64 = 1.732_050_807_568_877_2 / 2_147_483_648.0;
+        (self.word_of(counter) as i32 as f64 + 0.5) * SCALE
     }
 
     /// θ for the unordered pair {a, b}.
@@ -88,13 +115,61 @@ mod tests {
         assert_ne!(n.theta(3, 99), n.theta(3, 100));
     }
 
-    const GOLDEN_THETA: f64 = 0.6392902189687462;
+    // From an independent implementation of the key and the hash (Python integers, 2026-12-18).
+    const GOLDEN_THETA: f64 = 0.7012681482358676;
 
     #[test]
     fn golden_value() {
         // Pins the generator: a change here changes every trajectory, and must be deliberate.
         let t = PairNoise::for_step(4928459, 1000).theta(17, 4242);
         assert_eq!(t, GOLDEN_THETA);
+    }
+
+    #[test]
+    fn every_input_bit_flips_every_output_bit_half_the_time() {
+        // For each of the 128 input bits (lower id, higher id, key) and each of the 32 output bits, the fraction of
+        // 40 000 random inputs whose output bit flips when that input bit does. Each fraction has a sampling
+        // error of 0.5/√40 000 = 0.0025; 0.015 is 6σ, which none of the 4 096 fractions should pass by chance
+        // (p ≈ 10⁻⁵ in all). It measures the mixing only: a hash of the ids' xor mixes as well and gives the pairs
+        // {a, b} and {a ^ x, b ^ x} one number, which the next test catches.
+        let samples = 40_000u64;
+        let word =
+            |key: u64, lo: u32, hi: u32| PairNoise { key }.word_of(((hi as u64) << 32) | lo as u64);
+        let mut worst = (0.0f64, 0, 0);
+        for bit in 0..128 {
+            let mut flips = [0u32; 32];
+            for s in 0..samples {
+                let r = mix64(s ^ 0x1234_5678);
+                let (key, lo, hi) = (mix64(r), r as u32, (r >> 32) as u32);
+                let (mut key2, mut lo2, mut hi2) = (key, lo, hi);
+                match bit {
+                    0..32 => lo2 ^= 1 << bit,
+                    32..64 => hi2 ^= 1 << (bit - 32),
+                    _ => key2 ^= 1 << (bit - 64),
+                }
+                let d = word(key, lo, hi) ^ word(key2, lo2, hi2);
+                for (b, f) in flips.iter_mut().enumerate() {
+                    *f += (d >> b) & 1;
+                }
+            }
+            for (b, &f) in flips.iter().enumerate() {
+                let dev = (f as f64 / samples as f64 - 0.5).abs();
+                if dev > worst.0 {
+                    worst = (dev, bit, b);
+                }
+            }
+        }
+        assert!(
+            worst.0 < 0.015,
+            "input bit {} flips output bit {} with probability off ½ by {}",
+            worst.1,
+            worst.2,
+            worst.0
+        );
+        eprintln!(
+            "worst avalanche deviation {:.4} (input bit {}, output bit {})",
+            worst.0, worst.1, worst.2
+        );
     }
 
     #[test]
@@ -123,17 +198,21 @@ mod tests {
         // 10^6 samples: the standard error of the mean is 1e-3 and of the variance about 0.9e-3; 5σ bounds.
         let samples = 1_000_000u32;
         let (mut s1, mut s2, mut s4, mut lag_pair, mut lag_step) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        // And pairs related by a pattern of their ids: both ids xor 1, and both plus 1.
+        let (mut lag_xor, mut lag_diagonal) = (0.0, 0.0);
         let (n0, n1) = (PairNoise::for_step(1, 0), PairNoise::for_step(1, 1));
         let mut prev = 0.0;
         for k in 0..samples {
             let (a, b) = (k % 1000, 1000 + k / 1000);
             let t = n0.theta(a, b);
-            assert!((-1.7320508076..1.7320508076).contains(&t));
+            assert!(t.abs() < 1.7320508076);
             s1 += t;
             s2 += t * t;
             s4 += t * t * t * t;
             lag_pair += t * prev;
             lag_step += t * n1.theta(a, b);
+            lag_xor += t * n0.theta(a ^ 1, b ^ 1);
+            lag_diagonal += t * n0.theta(a + 1, b + 1);
             prev = t;
         }
         let n = samples as f64;
@@ -150,6 +229,16 @@ mod tests {
             (lag_step / n).abs() < 5e-3,
             "correlation of consecutive steps {}",
             lag_step / n
+        );
+        assert!(
+            (lag_xor / n).abs() < 5e-3,
+            "correlation of {{a, b}} and {{a ^ 1, b ^ 1}} {}",
+            lag_xor / n
+        );
+        assert!(
+            (lag_diagonal / n).abs() < 5e-3,
+            "correlation of {{a, b}} and {{a + 1, b + 1}} {}",
+            lag_diagonal / n
         );
     }
 }
