@@ -100,14 +100,14 @@ import json, statistics, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
 rev, threads, mode = sys.argv[3], int(sys.argv[4]), sys.argv[5]
 res = {"old": rev, "threads": threads, "mode": mode, "rows": rows}
+def runs(scene, binary):
+    return [r for r in rows if r["scene"] == scene and r["binary"] == binary]
 for scene in ("suspension-60", "fluid"):
-    rate = {b: [r["particle_steps_per_second"] for r in rows if r["scene"] == scene and r["binary"] == b]
-            for b in ("new", rev)}
+    rate = {b: [r["particle_steps_per_second"] for r in runs(scene, b)] for b in ("new", rev)}
     med = {b: statistics.median(v) for b, v in rate.items()}
     per_round = [n / o for n, o in zip(rate["new"], rate[rev])]
     same = len({r["state_sha256"] for r in rows if r["scene"] == scene}) == 1
-    builds = {b: statistics.median(r["neighbor_builds"] for r in rows if r["scene"] == scene and r["binary"] == b)
-              for b in ("new", rev)}
+    builds = {b: statistics.median(r["neighbor_builds"] for r in runs(scene, b)) for b in ("new", rev)}
     res[scene] = {"median_new": med["new"], "median_old": med[rev], "ratio": med["new"] / med[rev],
                   "ratio_per_round": per_round, "same_trajectory": same, "builds": builds}
     print(f"{scene}, {threads} thread(s), {mode}: new {med['new'] / 1e6:.2f} M particle-steps/s, {rev} {med[rev] / 1e6:.2f} M: "

@@ -69,7 +69,7 @@ impl PairNoise {
 
     /// 32 random bits for the pair with `counter` (see the module's notes).
     #[inline(always)]
-    pub fn word_of(&self, counter: u64) -> u32 {
+    fn word_of(&self, counter: u64) -> u32 {
         let (lo, hi) = (counter as u32, (counter >> 32) as u32);
         let (k0, k1) = (self.key as u32, (self.key >> 32) as u32);
         mix32(mix32(lo ^ k0) ^ hi ^ k1)
@@ -220,25 +220,13 @@ mod tests {
         assert!((s2 / n - 1.0).abs() < 5e-3, "variance {}", s2 / n);
         // Fourth moment of a unit-variance uniform is 9/5.
         assert!((s4 / n - 1.8).abs() < 1e-2, "fourth moment {}", s4 / n);
-        assert!(
-            (lag_pair / n).abs() < 5e-3,
-            "correlation of consecutive pairs {}",
-            lag_pair / n
-        );
-        assert!(
-            (lag_step / n).abs() < 5e-3,
-            "correlation of consecutive steps {}",
-            lag_step / n
-        );
-        assert!(
-            (lag_xor / n).abs() < 5e-3,
-            "correlation of {{a, b}} and {{a ^ 1, b ^ 1}} {}",
-            lag_xor / n
-        );
-        assert!(
-            (lag_diagonal / n).abs() < 5e-3,
-            "correlation of {{a, b}} and {{a + 1, b + 1}} {}",
-            lag_diagonal / n
-        );
+        for (what, lag) in [
+            ("consecutive pairs", lag_pair),
+            ("consecutive steps", lag_step),
+            ("{a, b} and {a ^ 1, b ^ 1}", lag_xor),
+            ("{a, b} and {a + 1, b + 1}", lag_diagonal),
+        ] {
+            assert!((lag / n).abs() < 5e-3, "correlation of {what} {}", lag / n);
+        }
     }
 }
